@@ -1,0 +1,164 @@
+"""Seeded random polydisperse dense disk packings in a rectangle.
+
+Radii are drawn from a uniform or lognormal size distribution, scaled so that
+the disks fill the target packing fraction of a ``width x height`` box, placed at
+random at 60 % of their size, grown in stages (PFC's radius expansion) and pushed
+apart at each stage by minimising the harmonic overlap energy
+``E = sum_pairs max(0, r_i + r_j - d_ij)^2 / 2 + walls`` (L-BFGS, neighbour lists
+rebuilt between rounds). Whatever overlap survives the minimisation is removed by
+shrinking all radii by the largest remaining relative overlap, so the result has
+no overlap beyond ``1e-9`` relative. If the disks jam before the target (walls
+lower the jamming fraction of small boxes), the growth is bisected to the
+jamming point; a jammed fraction more than 3 % below the target is an error. Contacts then come from
+:func:`detect_contacts` with a bond-gap tolerance (PFC's "bond gap"), and
+:func:`remove_floating` drops disks that would have fewer than ``min_contacts``
+bonds (rattlers). Same seed, same packing, on every machine.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.optimize import minimize
+from scipy.spatial import cKDTree
+
+from ..errors import InvalidGeometryError
+from .contacts import detect_contacts
+from .packing import Packing
+
+JAMMING_FRACTION = 0.84  # random close packing of 2D polydisperse disks, approximately
+JAMMED_OVERLAP = 1e-6  # relative overlap left by the relaxation that marks a jammed state
+FRACTION_SHORTFALL = 0.03  # accepted shortfall of the jammed fraction below the target
+
+
+def random_packing(
+    n: int,
+    fraction: float = 0.80,
+    aspect: float = 1.0,
+    dispersity: float = 0.3,
+    distribution: str = "uniform",
+    seed: int = 0,
+    rounds: int = 10,
+) -> Packing:
+    """A random dense packing of ``n`` disks in the box ``[0, W] x [0, H]``.
+
+    **Arguments:**
+
+    - `n`: number of disks.
+    - `fraction`: target area fraction, below jamming (``< 0.84``).
+    - `aspect`: ``H / W``; the box area follows from the disks and ``fraction``.
+    - `dispersity`: ``uniform``: radii in ``[1 - d, 1 + d]``; ``lognormal``: sigma
+      of ``log r``. Radii are then scaled so that their mean is 1.
+    - `distribution`: ``"uniform"`` or ``"lognormal"``.
+    - `seed`: NumPy seed; the same seed gives the same packing.
+    - `rounds`: radius-growth stages (from 60 % to 100 % of the final radii).
+
+    **Returns:** a :class:`Packing` inside the box.
+    """
+    if not 0.0 < fraction < JAMMING_FRACTION:
+        raise InvalidGeometryError(
+            f"packing fraction {fraction} must lie in (0, {JAMMING_FRACTION}) (random close packing)"
+        )
+    rng = np.random.default_rng(seed)
+    if distribution == "uniform":
+        if not 0.0 <= dispersity < 1.0:
+            raise InvalidGeometryError(f"uniform dispersity must lie in [0, 1), got {dispersity}")
+        r = rng.uniform(1.0 - dispersity, 1.0 + dispersity, n)
+    elif distribution == "lognormal":
+        r = rng.lognormal(0.0, dispersity, n)
+    else:
+        raise InvalidGeometryError(f"unknown size distribution {distribution!r}")
+    r /= r.mean()
+    width = np.sqrt(np.sum(np.pi * r**2) / fraction / aspect)
+    box = np.array([width, aspect * width])
+    x = rng.uniform(0.0, 1.0, (n, 2)) * box
+    lo, hi = 0.0, None  # largest growth known unjammed, smallest known jammed
+    for growth in np.linspace(0.6, 1.0, rounds):  # radius growth, as PFC's radius expansion
+        relaxed = _relax(x, growth * r, box)
+        if _worst_relative_overlap(relaxed, growth * r, box) > JAMMED_OVERLAP:
+            hi = growth
+            break
+        x, lo = relaxed, growth
+    if hi is not None:  # jammed before the target: bisect for the jamming point
+        for _ in range(12):
+            mid = 0.5 * (lo + hi)
+            relaxed = _relax(x, mid * r, box)
+            if _worst_relative_overlap(relaxed, mid * r, box) > JAMMED_OVERLAP:
+                hi = mid
+            else:
+                x, lo = relaxed, mid
+        achieved = fraction * lo**2
+        if achieved < (1.0 - FRACTION_SHORTFALL) * fraction:
+            raise InvalidGeometryError(
+                f"random packing jammed at area fraction {achieved:.4f}, short of the target {fraction}; "
+                "lower the fraction or use more disks (walls lower the jamming fraction of small boxes)"
+            )
+    r = lo * r
+    worst = _worst_relative_overlap(x, r, box)
+    r = r * (1.0 - worst - 1e-12) if worst > 0 else r
+    return Packing(x, r)
+
+
+def _relax(x, r, box, skin=0.5, max_rebuilds=50):
+    """Minimise the overlap energy, rebuilding the neighbour list until no disk has
+    moved more than half the skin since the last build."""
+    n = x.shape[0]
+    for _ in range(max_rebuilds):
+        pairs = cKDTree(x).query_pairs((2.0 + skin) * r.max(), output_type="ndarray")
+        res = minimize(_overlap_energy, x.ravel(), args=(r, pairs, box), jac=True, method="L-BFGS-B",
+                       options={"maxiter": 5000, "gtol": 1e-13, "ftol": 1e-18})
+        moved = np.linalg.norm(res.x.reshape(n, 2) - x, axis=1).max()
+        x = res.x.reshape(n, 2)
+        if moved < 0.5 * skin * r.max():
+            return x
+    raise InvalidGeometryError("random packing: overlap relaxation did not settle; lower the fraction")
+
+
+def _overlap_energy(flat, r, pairs, box):
+    x = flat.reshape(-1, 2)
+    d = x[pairs[:, 1]] - x[pairs[:, 0]]
+    dist = np.linalg.norm(d, axis=1)
+    over = np.maximum(0.0, r[pairs[:, 0]] + r[pairs[:, 1]] - dist)
+    grad = np.zeros_like(x)
+    f = (over / np.maximum(dist, 1e-300))[:, None] * d
+    np.add.at(grad, pairs[:, 0], f)
+    np.add.at(grad, pairs[:, 1], -f)
+    lo = np.maximum(0.0, r[:, None] - x)
+    hi = np.maximum(0.0, x + r[:, None] - box)
+    grad += -lo + hi
+    energy = 0.5 * (over @ over + (lo**2).sum() + (hi**2).sum())
+    return energy, grad.ravel()
+
+
+def _worst_relative_overlap(x, r, box):
+    pairs = cKDTree(x).query_pairs(2.2 * r.max(), output_type="ndarray")
+    dist = np.linalg.norm(x[pairs[:, 1]] - x[pairs[:, 0]], axis=1)
+    pair = ((r[pairs[:, 0]] + r[pairs[:, 1]] - dist) / (r[pairs[:, 0]] + r[pairs[:, 1]])).max(initial=0.0)
+    wall = (np.maximum(r[:, None] - x, x + r[:, None] - box) / r[:, None]).max(initial=0.0)
+    return max(pair, wall, 0.0)
+
+
+def remove_floating(packing: Packing, contact_tol: float, min_contacts: int = 2, walls=()) -> Packing:
+    """Drop disks with fewer than ``min_contacts`` contacts, repeatedly, and keep the
+    largest connected cluster (walls count as contacts and connect everything they touch).
+
+    **Returns:** the reduced :class:`Packing` (order of the kept disks preserved).
+    """
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    keep = np.arange(packing.n)
+    while True:
+        topo = detect_contacts(packing.subset(keep), walls, contact_tol=contact_tol)
+        counts = topo.coordination()[: keep.size]
+        ok = counts >= min_contacts
+        if not ok.all():
+            keep = keep[ok]
+            continue
+        nb = topo.n_bodies
+        graph = coo_matrix((np.ones(topo.n_contacts), (topo.i, topo.j)), shape=(nb, nb))
+        _, label = connected_components(graph, directed=False)
+        main = np.bincount(label[: keep.size]).argmax()
+        in_main = label[: keep.size] == main
+        if in_main.all():
+            return packing.subset(keep)
+        keep = keep[in_main]

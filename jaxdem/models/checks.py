@@ -1,0 +1,134 @@
+"""Host-side checks that turn bad SPFC input into named errors before a solve.
+
+- :func:`check_params`: stiffnesses finite and non-negative, loads, prescribed
+  values, eigenforces and gravity finite (:class:`InvalidParameterError`).
+- :func:`check_supports`: zero-energy modes that the supports leave free
+  (:class:`RigidBodyModeError`, naming the bodies):
+
+  1. *rigid modes of a cluster*: the bodies that are not fully prescribed are
+     split into clusters connected by springs; for each cluster the rigid
+     translations (and, when they cost no energy, the rotation) are tested
+     against its springs and prescribed DOFs;
+  2. *local mechanisms*: a body whose own stiffness block (neighbours held) is
+     singular on its free DOFs, e.g. a rotating disk with a single contact or any
+     rotating disk when ``k_t = 0``.
+
+Both are sufficient conditions for a singular stiffness; whatever they miss is
+caught after the solve by the residual check of :func:`jaxdem.solve.solve`.
+Run on concrete arrays only (they are not traced).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
+
+from ..errors import InvalidParameterError, RigidBodyModeError
+
+ZERO_ENERGY = 1e-12  # relative energy below which a mode counts as free
+
+
+def _listing(idx, limit=20) -> str:
+    idx = np.asarray(idx).tolist()
+    return f"{idx[:limit]}{' ...' if len(idx) > limit else ''}"
+
+
+def check_params(system, params) -> None:
+    """Raise :class:`InvalidParameterError` for negative or non-finite inputs."""
+    mask = np.asarray(system.mask) > 0
+    for name in ("kn", "kt"):
+        k = np.asarray(getattr(params, name))
+        bad = np.flatnonzero(mask & ~(np.isfinite(k) & (k >= 0)))
+        if bad.size:
+            raise InvalidParameterError(
+                f"stiffness {name} must be finite and non-negative; contacts {_listing(bad)} "
+                f"have {k[bad[:5]].tolist()}"
+            )
+    if not (np.asarray(params.kn)[mask] > 0).any():
+        raise InvalidParameterError("every normal stiffness kn is zero: nothing holds the assembly")
+    for name in ("load", "prescribed", "eigen", "body_force"):
+        value = getattr(params, name)
+        if value is not None and not np.isfinite(np.asarray(value)).all():
+            raise InvalidParameterError(f"{name} contains NaN or infinite values")
+
+
+def _body_labels(system, bodies) -> str:
+    names = [f"disk {b}" if b < system.n_disks else f"wall {b - system.n_disks}" for b in bodies[:20]]
+    return ", ".join(names) + (" ..." if len(bodies) > 20 else "")
+
+
+def check_supports(system, params) -> None:
+    """Raise :class:`RigidBodyModeError` for unconstrained modes (module docstring)."""
+    dpb, nb = system.dpb, system.n_bodies
+    b = np.asarray(system.b)
+    dofs = np.asarray(system.dofs)
+    k = np.stack([np.asarray(params.kn), np.asarray(params.kt)], axis=1) * np.asarray(system.mask)[:, None]
+    free = np.asarray(system.free).reshape(nb, dpb)
+    i, j = np.asarray(system.i), np.asarray(system.j)
+
+    # 2. local mechanisms: per-body stiffness block on its free DOFs
+    blocks = np.einsum("cra,cr,crb->cab", b, k, b)
+    own = np.zeros((nb, dpb, dpb))
+    np.add.at(own, i, blocks[:, :dpb, :dpb])
+    np.add.at(own, j, blocks[:, dpb:, dpb:])
+    scale = max(np.abs(own).max(), 1e-300)
+    bad = []
+    for body in range(nb):
+        f = np.flatnonzero(free[body])
+        if f.size and np.linalg.eigvalsh(own[body][np.ix_(f, f)]).min() <= 1e-10 * scale:
+            bad.append(body)
+    if bad:
+        raise RigidBodyModeError(
+            f"{len(bad)} bodies can move without straining any spring while their neighbours are "
+            f"held (a single contact, or rotation with k_t = 0; switch rotations off or add "
+            f"supports): {_body_labels(system, bad)}"
+        )
+
+    # 1. rigid modes of clusters of not-fully-prescribed bodies
+    moving = free.any(axis=1)
+    stiff = (k.sum(axis=1) > 0) & moving[i] & moving[j]
+    graph = coo_matrix((np.ones(stiff.sum()), (i[stiff], j[stiff])), shape=(nb, nb))
+    _, label = connected_components(graph, directed=False)
+    centre = np.asarray(system.centre) / system.length
+    for cluster in np.unique(label[moving]):
+        members = np.flatnonzero((label == cluster) & moving)
+        modes = _rigid_modes(centre, members, dpb)
+        inside = np.zeros(nb, dtype=bool)
+        inside[members] = True
+        touching = inside[i] | inside[j]
+        free_modes = []
+        for name, mode in modes:
+            jump = np.einsum("cra,ca->cr", b[touching], mode.reshape(-1)[dofs[touching]])
+            energy = np.sum(k[touching] * jump**2)
+            if energy <= ZERO_ENERGY * max(k[touching].sum(), 1e-300):
+                free_modes.append((name, mode))
+        if not free_modes:
+            continue
+        held = ~free.reshape(-1)
+        restraint = np.stack([mode.reshape(-1)[held] for _, mode in free_modes], axis=1)
+        rank = np.linalg.matrix_rank(restraint, tol=1e-10) if restraint.size else 0
+        if rank < len(free_modes):
+            names = ", ".join(name for name, _ in free_modes)
+            raise RigidBodyModeError(
+                f"a cluster of {members.size} bodies has {len(free_modes) - rank} unconstrained rigid-body "
+                f"mode(s) among [{names}]: prescribe more DOFs or add walls. Bodies: "
+                f"{_body_labels(system, members)}"
+            )
+
+
+def _rigid_modes(centre, members, dpb):
+    """Unit rigid translations and the rotation about the cluster centroid, in scaled DOFs."""
+    nb = centre.shape[0]
+    out = []
+    for axis, name in ((0, "translation x"), (1, "translation y")):
+        m = np.zeros((nb, dpb))
+        m[members, axis] = 1.0
+        out.append((name, m))
+    m = np.zeros((nb, dpb))
+    rel = centre[members] - centre[members].mean(axis=0)
+    m[members, 0], m[members, 1] = -rel[:, 1], rel[:, 0]
+    if dpb == 3:
+        m[members, 2] = 1.0
+    out.append(("rotation", m / max(np.abs(m).max(), 1e-300)))
+    return out

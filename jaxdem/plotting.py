@@ -1,0 +1,53 @@
+"""Matplotlib figures of SPFC results (host side, non-interactive backend).
+
+:func:`force_chain` draws the disks and, on every contact, a segment whose width
+is proportional to ``|N|``: compression blue, tension red (tension positive).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from matplotlib.collections import LineCollection, PatchCollection  # noqa: E402
+from matplotlib.patches import Circle  # noqa: E402
+
+
+def force_chain(scene, solution, path: str | Path, title: str | None = None, max_width: float = 4.0) -> Path:
+    """Write a force-chain PNG of ``solution`` on ``scene`` to ``path``."""
+    topo, packing = scene.topology, scene.packing
+    active = topo.mask
+    N = np.asarray(solution.contact_force)[active, 0]
+    i, j = topo.i[active], topo.j[active]
+    start = packing.x[i]
+    end = np.where((j < topo.n_disks)[:, None], packing.x[np.minimum(j, topo.n_disks - 1)], topo.point[active])
+    scale = max(np.abs(N).max(), 1e-300)
+    fig, ax = plt.subplots(figsize=(7, 7 * max(0.4, min(2.0, _aspect(packing)))))
+    ax.add_collection(PatchCollection([Circle(c, r) for c, r in zip(packing.x, packing.r)],
+                                      facecolor="0.93", edgecolor="0.6", linewidth=0.3))
+    ax.add_collection(LineCollection(np.stack([start, end], axis=1), linewidths=max_width * np.abs(N) / scale,
+                                     colors=np.where(N[:, None] < 0, [[0.1, 0.3, 0.8, 1.0]], [[0.85, 0.1, 0.1, 1.0]])))
+    for wall in scene.walls:
+        p, m = np.asarray(wall.point), np.asarray(wall.normal)
+        t = np.array([-m[1], m[0]])
+        span = 0.5 * abs(np.ptp(packing.x, axis=0) @ t) + 3 * packing.r.max()
+        ax.plot(*np.stack([p - span * t, p + span * t]).T, color="k", linewidth=2)
+    ax.set_aspect("equal")
+    ax.autoscale_view()
+    ax.set_title(title or f"{scene.title}\nforce chains: width ~ |N|, blue compression, red tension", fontsize=10)
+    ax.set_xlabel("x")
+    ax.set_ylabel("y")
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=130, bbox_inches="tight")
+    plt.close(fig)
+    return path
+
+
+def _aspect(packing) -> float:
+    xmin, ymin, xmax, ymax = packing.bounds()
+    return (ymax - ymin) / max(xmax - xmin, 1e-300)

@@ -1,0 +1,93 @@
+"""Sparse Cholesky solves (CHOLMOD, through ``cholespy``) callable from JAX.
+
+For symmetric positive definite systems (SPFC stiffness with its supports) a
+supernodal Cholesky factorisation is the fastest direct solve on CPU. CHOLMOD
+runs on the host through ``jax.pure_callback``, wrapped in
+``lax.custom_linear_solve``: JAX then differentiates the solve implicitly
+(forward and reverse mode, w.r.t. the right-hand side and the matrix values),
+and because ``K`` is symmetric the adjoint system is solved with ``K`` itself.
+
+Factorisations are kept in a small host-side cache (``CACHE_SIZE`` entries,
+least recently used out) keyed by the matrix itself, so the adjoint solve of a
+gradient, the tangent solves of a Jacobian and repeated right-hand sides reuse
+the forward factor instead of factorising again. ``vmap`` runs the callbacks
+sequentially, one factorisation per batch member. A matrix that is not positive
+definite yields NaN, which the checked front end reports.
+
+Shapes: ``rows, cols: (nnz,) int32`` (both triangles), ``values: (nnz,)``,
+``rhs: (n,)``.
+"""
+
+from __future__ import annotations
+
+from collections import OrderedDict
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+try:
+    import cholespy
+except ImportError:  # pragma: no cover - cholespy is a declared dependency
+    cholespy = None
+
+CACHE_SIZE = 4
+_cache: OrderedDict[tuple, tuple] = OrderedDict()
+
+
+def available() -> bool:
+    """Whether the CHOLMOD backend can be used."""
+    return cholespy is not None
+
+
+def clear_cache() -> None:
+    """Forget every cached factorisation (benchmarks time cold solves this way)."""
+    _cache.clear()
+
+
+def _factor(n, rows, cols, values):
+    try:
+        return cholespy.CholeskySolverD(n, rows, cols, values, cholespy.MatrixType.COO)
+    except (RuntimeError, ValueError):  # not positive definite
+        return None
+
+
+def _solver_for(n, rows, cols, values):
+    """The cached factor of this exact matrix, or a new one."""
+    # callback buffers are read-only; cholespy wants writable C arrays
+    rows, cols = np.array(rows, dtype=np.int32), np.array(cols, dtype=np.int32)
+    values = np.array(values, dtype=np.float64)
+    key = (n, values.size, hash(values.tobytes()), hash(rows.tobytes()), hash(cols.tobytes()))
+    hit = _cache.get(key)
+    if hit is not None and np.array_equal(hit[0], values) and np.array_equal(hit[1], rows) and np.array_equal(hit[2], cols):
+        _cache.move_to_end(key)
+        return hit[3]
+    solver = _factor(n, rows, cols, values)
+    _cache[key] = (values, rows, cols, solver)
+    while len(_cache) > CACHE_SIZE:
+        _cache.popitem(last=False)
+    return solver
+
+
+def _host_solve(rows, cols, values, rhs):
+    solver = _solver_for(rhs.shape[0], rows, cols, values)
+    if solver is None:
+        return np.full(rhs.shape, np.nan, dtype=rhs.dtype)
+    b = np.array(rhs, dtype=np.float64)
+    x = np.zeros_like(b)
+    solver.solve(b, x)
+    return x.astype(rhs.dtype)
+
+
+def cholesky_solve(rows, cols, values, rhs):
+    """``x = K^{-1} rhs`` for symmetric positive definite ``K`` given in COO form."""
+    n = rhs.shape[0]
+
+    def matvec(v):
+        return jax.ops.segment_sum(values * v[cols], rows, num_segments=n)
+
+    def solve(_, b):
+        return jax.pure_callback(_host_solve, jax.ShapeDtypeStruct(b.shape, b.dtype),
+                                 rows, cols, values, b, vmap_method="sequential")
+
+    return jax.lax.custom_linear_solve(matvec, rhs, solve, symmetric=True)

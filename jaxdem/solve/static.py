@@ -1,0 +1,138 @@
+"""One static equilibrium solve of a linear assembly (paper eq. 19).
+
+``solve_static(system, params)`` is a pure function: jit it, ``jax.grad`` through
+it (one adjoint solve), ``jax.vmap`` it over parameter batches. Prescribed DOFs
+keep their rows and columns in the fixed pattern: their couplings are moved to
+the right-hand side and a unit pivot is put on their diagonal, so the matrix
+shape never changes.
+
+Scaling: the system is solved for ``u / L`` and ``phi`` with forces divided by
+``k_ref L`` (moments by ``k_ref L^2``), ``L`` the system's length scale and
+``k_ref`` the mean active normal stiffness. Scaling stiffnesses and loads by any
+factor, or all lengths, changes nothing but round-off.
+
+:func:`solve` is the checked front end used by scenes and the CLI: it validates
+the parameters, rejects assemblies with unconstrained rigid-body modes before
+solving and turns a failed solve into :class:`SingularAssemblyError`.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+from jaxtyping import Array, Float
+
+from ..errors import SingularAssemblyError
+from .linear import default_method, linear_solve
+
+if TYPE_CHECKING:  # the model layer imports this package's sparse pattern
+    from ..models.spfc import SPFCParams, SPFCSystem
+
+RESIDUAL_TOL = 1e-8  # relative equilibrium residual above which :func:`solve` refuses the answer
+
+
+class StaticSolution(eqx.Module):
+    """Result of a static solve (user units).
+
+    - `displacement`: ``(n_bodies, dpb)`` ``(u_x, u_y[, phi])`` of every body.
+    - `contact_force`: ``(nc, 2)`` ``(N, Q)``, tension positive.
+    - `reaction`: ``(n_bodies, dpb)`` force (and moment) that the supports apply on
+      each body at its prescribed DOFs; zero on free DOFs.
+    - `residual`: relative equilibrium residual on the free DOFs,
+      ``||B^T F - f_ext|| / (||f_ext|| + ||K_fp u_p|| + ||reactions||)`` (scaled units).
+    """
+
+    displacement: Float[Array, "nb dpb"]
+    contact_force: Float[Array, "nc 2"]
+    reaction: Float[Array, "nb dpb"]
+    residual: Float[Array, ""]
+
+
+def solve_static(
+    system: SPFCSystem, params: SPFCParams, method: str = "auto", maxiter: int | None = None
+) -> StaticSolution:
+    """Static equilibrium of ``system`` under ``params`` (see module docstring).
+
+    **Arguments:**
+
+    - `system`: from :func:`jaxdem.models.spfc_system`.
+    - `params`: stiffnesses, loads, prescribed values, eigenforces, gravity.
+    - `method`: linear solver, ``"auto"``, ``"direct"`` or ``"cg"``.
+    - `maxiter`: iteration cap of the Krylov solver (default ``10 n``).
+
+    **Returns:** a :class:`StaticSolution`.
+    """
+    free = system.free
+    mask = system.mask
+    k_ref = jnp.sum(params.kn * mask) / jnp.maximum(jnp.sum(mask), 1.0)
+    force_unit = k_ref * system.length * jnp.array([1.0, 1.0, system.length][: system.dpb])
+    k_scaled = jnp.stack([params.kn, params.kt], axis=1) / k_ref
+
+    values = system.pattern.assemble(system.stiffness_blocks(k_scaled))
+    f_ext = system.external_forces(params)
+    load = f_ext / force_unit
+    if params.eigen is not None:
+        load = load - system.generalised_forces(params.eigen) / force_unit
+    load = load.reshape(-1)
+    u_presc = jnp.where(free, 0.0, (params.prescribed / system.dof_scale()).reshape(-1))
+
+    keep = free[system.pattern.rows] & free[system.pattern.cols]
+    constrained_pivot = jnp.zeros_like(values).at[system.pattern.diag].set(jnp.where(free, 0.0, 1.0))
+    reduced = jnp.where(keep, values, 0.0) + constrained_pivot
+    coupling = system.pattern.matvec(values, u_presc)  # forces the prescribed motion alone would cause
+    rhs = jnp.where(free, load - coupling, u_presc)
+    u = linear_solve(system.pattern, reduced, rhs, method, maxiter=maxiter)
+
+    U = u.reshape(system.n_bodies, system.dpb) * system.dof_scale()
+    F = system.contact_forces(U, params)
+    imbalance = system.generalised_forces(F) - f_ext
+    reaction = jnp.where(free.reshape(U.shape), 0.0, imbalance)
+    scaled = (imbalance / force_unit).reshape(-1)
+    scale = jnp.linalg.norm(load) + jnp.linalg.norm(jnp.where(free, coupling, 0.0)) + jnp.linalg.norm(
+        jnp.where(free, 0.0, scaled))
+    residual = jnp.linalg.norm(jnp.where(free, scaled, 0.0)) / jnp.where(scale > 0, scale, 1.0)
+    return StaticSolution(U, F, reaction, residual)
+
+
+def solve(
+    system: SPFCSystem, params: SPFCParams, method: str = "auto", maxiter: int | None = None
+) -> StaticSolution:
+    """Checked, jitted :func:`solve_static` for concrete inputs (host front end).
+
+    Raises :class:`~jaxdem.errors.InvalidParameterError` for negative or non-finite
+    inputs, :class:`~jaxdem.errors.RigidBodyModeError` naming bodies that are not
+    held, and :class:`~jaxdem.errors.SingularAssemblyError` when the solve returns
+    non-finite values or a residual above ``RESIDUAL_TOL``.
+    """
+    from ..models.checks import check_params, check_supports
+
+    check_params(system, params)
+    check_supports(system, params)
+    try:
+        sol = _solve_jit(system, params, method, maxiter)
+    except jax.errors.JaxRuntimeError as err:
+        if "singular" not in str(err):
+            raise
+        raise SingularAssemblyError(
+            "the sparse LU factorisation found the stiffness matrix singular: a mechanism the support "
+            f"checks did not catch ({err})"
+        ) from None
+    residual = float(sol.residual)
+    finite = bool(np.isfinite(np.asarray(sol.displacement)).all())
+    if not finite or not residual <= RESIDUAL_TOL:
+        cause = (
+            "the Krylov solver did not converge (raise maxiter or use method='direct')"
+            if (default_method() if method == "auto" else method) == "cg"
+            else "the stiffness matrix is singular or too ill-conditioned (an unsupported mechanism)"
+        )
+        raise SingularAssemblyError(
+            f"the static solve failed: relative residual {residual:.3g}, finite values: {finite}; {cause}"
+        )
+    return sol
+
+
+_solve_jit = eqx.filter_jit(solve_static)
