@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import time
+from dataclasses import replace
 from importlib import resources
 from pathlib import Path
 
@@ -36,7 +37,7 @@ def run_scene(scene_path: Path, out: Path, method: str | None = None) -> str:
     t0 = time.perf_counter()
     scene = Scene.from_toml(scene_path)
     if method:
-        scene = Scene(scene.title, scene.packing, scene.walls, scene.topology, scene.system, scene.params, method)
+        scene = replace(scene, method=method)
     t1 = time.perf_counter()
     solution = scene.solve()
     solution.displacement.block_until_ready()

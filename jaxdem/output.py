@@ -13,9 +13,10 @@ from pathlib import Path
 import numpy as np
 
 
-def _displacement3(solution) -> np.ndarray:
-    U = np.asarray(solution.displacement)
-    return U if U.shape[1] == 3 else np.column_stack([U, np.zeros(U.shape[0])])
+def _with_phi(per_body) -> np.ndarray:
+    """``(n_bodies, 3)`` view of a per-body array, with a zero ``phi`` column when rotations are off."""
+    A = np.asarray(per_body)
+    return A if A.shape[1] == 3 else np.column_stack([A, np.zeros(A.shape[0])])
 
 
 def write_results(scene, solution, out: str | Path) -> list[Path]:
@@ -23,9 +24,7 @@ def write_results(scene, solution, out: str | Path) -> list[Path]:
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     topo, n = scene.topology, scene.packing.n
-    U = _displacement3(solution)
-    R = np.asarray(solution.reaction)
-    R = R if R.shape[1] == 3 else np.column_stack([R, np.zeros(R.shape[0])])
+    U, R = _with_phi(solution.displacement), _with_phi(solution.reaction)
     disks = np.column_stack([np.arange(n), scene.packing.x, scene.packing.r, U[:n]])
     paths = [out / "disks.csv", out / "contacts.csv", out / "walls.csv"]
     np.savetxt(paths[0], disks, delimiter=",", header="id,x,y,r,ux,uy,phi", comments="",
@@ -46,7 +45,7 @@ def summary_table(scene, solution, timings: dict[str, float] | None = None) -> s
     """A plain-text summary: sizes, residual, forces and wall reactions."""
     topo, system = scene.topology, scene.system
     F = np.asarray(solution.contact_force)[topo.mask]
-    U = _displacement3(solution)
+    U = _with_phi(solution.displacement)
     rows = [
         ("disks", f"{scene.packing.n}"),
         ("walls", f"{len(scene.walls)}"),

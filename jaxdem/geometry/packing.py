@@ -33,8 +33,8 @@ class Packing:
     r: np.ndarray
 
     def __post_init__(self):
-        x = np.asarray(self.x, dtype=np.float64)
-        r = np.asarray(self.r, dtype=np.float64)
+        x = np.array(self.x, dtype=np.float64)  # own copies: frozen below, the caller's stay writable
+        r = np.array(self.r, dtype=np.float64)
         if x.size == 0 or r.size == 0:
             raise EmptyPackingError("the packing is empty: it holds no disks")
         if x.ndim != 2 or x.shape[1] != 2 or r.shape != (x.shape[0],):

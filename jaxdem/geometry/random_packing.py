@@ -19,6 +19,8 @@ from __future__ import annotations
 
 import numpy as np
 from scipy.optimize import minimize
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
 from ..errors import InvalidGeometryError
@@ -143,9 +145,6 @@ def remove_floating(packing: Packing, contact_tol: float, min_contacts: int = 2,
 
     **Returns:** the reduced :class:`Packing` (order of the kept disks preserved).
     """
-    from scipy.sparse import coo_matrix
-    from scipy.sparse.csgraph import connected_components
-
     keep = np.arange(packing.n)
     while True:
         topo = detect_contacts(packing.subset(keep), walls, contact_tol=contact_tol)

@@ -5,13 +5,13 @@
 - :func:`check_supports`: zero-energy modes that the supports leave free
   (:class:`RigidBodyModeError`, naming the bodies):
 
-  1. *rigid modes of a cluster*: the bodies that are not fully prescribed are
-     split into clusters connected by springs; for each cluster the rigid
-     translations (and, when they cost no energy, the rotation) are tested
-     against its springs and prescribed DOFs;
-  2. *local mechanisms*: a body whose own stiffness block (neighbours held) is
+  1. *local mechanisms*: a body whose own stiffness block (neighbours held) is
      singular on its free DOFs, e.g. a rotating disk with a single contact or any
-     rotating disk when ``k_t = 0``.
+     rotating disk when ``k_t = 0``;
+  2. *rigid modes of a cluster*: the bodies that are not fully prescribed are
+     split into clusters connected by springs; for each cluster the rigid
+     translations (and the rotation) that cost no energy are tested against its
+     prescribed DOFs.
 
 Both are sufficient conditions for a singular stiffness; whatever they miss is
 caught after the solve by the residual check of :func:`jaxdem.solve.solve`.
@@ -67,17 +67,17 @@ def check_supports(system, params) -> None:
     free = np.asarray(system.free).reshape(nb, dpb)
     i, j = np.asarray(system.i), np.asarray(system.j)
 
-    # 2. local mechanisms: per-body stiffness block on its free DOFs
+    # 1. local mechanisms: per-body stiffness block on its free DOFs
     blocks = np.einsum("cra,cr,crb->cab", b, k, b)
     own = np.zeros((nb, dpb, dpb))
     np.add.at(own, i, blocks[:, :dpb, :dpb])
     np.add.at(own, j, blocks[:, dpb:, dpb:])
-    scale = max(np.abs(own).max(), 1e-300)
-    bad = []
-    for body in range(nb):
-        f = np.flatnonzero(free[body])
-        if f.size and np.linalg.eigvalsh(own[body][np.ix_(f, f)]).min() <= 1e-10 * scale:
-            bad.append(body)
+    # held DOFs get the body's own largest diagonal, so only free directions can vanish
+    body_scale = np.abs(own).max(axis=(1, 2))
+    held = np.einsum("ba,ac->bac", ~free, np.eye(dpb)) * body_scale[:, None, None]
+    free_only = own * free[:, :, None] * free[:, None, :] + held
+    lowest = np.linalg.eigvalsh(free_only)[:, 0]
+    bad = np.flatnonzero(free.any(axis=1) & (lowest <= 1e-10 * body_scale)).tolist()
     if bad:
         raise RigidBodyModeError(
             f"{len(bad)} bodies can move without straining any spring while their neighbours are "
@@ -85,7 +85,7 @@ def check_supports(system, params) -> None:
             f"supports): {_body_labels(system, bad)}"
         )
 
-    # 1. rigid modes of clusters of not-fully-prescribed bodies
+    # 2. rigid modes of clusters of not-fully-prescribed bodies
     moving = free.any(axis=1)
     stiff = (k.sum(axis=1) > 0) & moving[i] & moving[j]
     graph = coo_matrix((np.ones(stiff.sum()), (i[stiff], j[stiff])), shape=(nb, nb))

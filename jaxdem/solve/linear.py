@@ -21,7 +21,6 @@ Both take the matrix as values on a :class:`SparsePattern`.
 from __future__ import annotations
 
 import jax
-import jax.numpy as jnp
 import klujax
 from jaxtyping import Array, Float
 
@@ -77,9 +76,3 @@ def linear_solve(
     )
     return x
 
-
-def relative_residual(pattern: SparsePattern, values, x, rhs) -> Float[Array, ""]:
-    """``||K x - rhs|| / ||rhs||`` (``0`` when both vanish)."""
-    r = pattern.matvec(values, x) - rhs
-    scale = jnp.linalg.norm(rhs)
-    return jnp.where(scale > 0, jnp.linalg.norm(r) / jnp.where(scale > 0, scale, 1.0), jnp.linalg.norm(r))

@@ -61,7 +61,8 @@ def solve_static(
 
     - `system`: from :func:`jaxdem.models.spfc_system`.
     - `params`: stiffnesses, loads, prescribed values, eigenforces, gravity.
-    - `method`: linear solver, ``"auto"``, ``"direct"`` or ``"cg"``.
+    - `method`: linear solver, ``"auto"``, ``"cholesky"``, ``"direct"`` or ``"cg"``
+      (:func:`jaxdem.solve.linear_solve`).
     - `maxiter`: iteration cap of the Krylov solver (default ``10 n``).
 
     **Returns:** a :class:`StaticSolution`.
