@@ -66,3 +66,12 @@ def test_lattice_moduli_known_values():
     assert E == pytest.approx(2.0 / np.sqrt(3.0)) and nu == pytest.approx(1.0 / 3.0)
     E, nu = jd.lattice_moduli(1.0, 1.0)
     assert E == pytest.approx(np.sqrt(3.0)) and nu == pytest.approx(0.0)
+
+
+@pytest.mark.parametrize("ratio", [0.25, 1.0])
+def test_dropping_rotations_keeps_uniform_strain_moduli(ratio):
+    # DESIGN.md section 2: 2 DOF per disk keeps the lattice's uniform-strain moduli
+    packing, cell = triangular_periodic_cell(4, 4)
+    E, nu, _ = jd.periodic_moduli(detect_contacts(packing, cell=cell), 1.0, ratio, rotations=False)
+    E_exact, nu_exact = jd.lattice_moduli(1.0, ratio)
+    assert float(E) == pytest.approx(E_exact, rel=1e-10) and float(nu) == pytest.approx(nu_exact, abs=1e-12)

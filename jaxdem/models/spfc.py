@@ -87,6 +87,11 @@ class SPFCSystem(eqx.Module):
         return 3 if self.rotations else 2
 
     @property
+    def dtype(self):
+        """Floating dtype of the system (float64 by default, float32 on request)."""
+        return self.b.dtype
+
+    @property
     def n_dof(self) -> int:
         return self.n_bodies * self.dpb
 
@@ -96,7 +101,7 @@ class SPFCSystem(eqx.Module):
 
     def dof_scale(self) -> Float[Array, " dpb"]:
         """User displacement per scaled DOF: ``(L, L, 1)``."""
-        return jnp.array([self.length, self.length, 1.0][: self.dpb])
+        return jnp.array([self.length, self.length, 1.0][: self.dpb], dtype=self.dtype)
 
     def jumps(self, U: Float[Array, "nb dpb"]) -> Float[Array, "nc 2"]:
         """Contact jumps ``(Delta_n, Delta_t)`` (eq. 17a) from body DOFs (user units)."""
@@ -107,7 +112,7 @@ class SPFCSystem(eqx.Module):
         """``B^T (N, Q)`` summed per body: forces and moments the springs need (eq. 19)."""
         per_dof = jnp.einsum("cra,cr->ca", self.b, F)
         scaled = jax.ops.segment_sum(per_dof.reshape(-1), self.dofs.reshape(-1), num_segments=self.n_dof)
-        force_scale = jnp.array([1.0, 1.0, self.length][: self.dpb])
+        force_scale = jnp.array([1.0, 1.0, self.length][: self.dpb], dtype=self.dtype)
         return scaled.reshape(self.n_bodies, self.dpb) * force_scale
 
     def stiffness_blocks(self, k: Float[Array, "nc 2"]) -> Float[Array, "nc m m"]:
@@ -130,7 +135,7 @@ class SPFCSystem(eqx.Module):
         return F * self.mask[:, None]
 
 
-def spfc_system(topology: ContactTopology, rotations: bool = True, fixed=None) -> SPFCSystem:
+def spfc_system(topology: ContactTopology, rotations: bool = True, fixed=None, dtype=jnp.float64) -> SPFCSystem:
     """Build the static SPFC system of a contact topology.
 
     **Arguments:**
@@ -139,6 +144,8 @@ def spfc_system(topology: ContactTopology, rotations: bool = True, fixed=None) -
     - `rotations`: 3 DOF per body (``True``) or 2 (``False``).
     - `fixed`: ``(n_bodies, dpb)`` boolean mask of prescribed DOFs. Default: every
       wall DOF prescribed, every disk DOF free.
+    - `dtype`: ``jnp.float64`` (default) or ``jnp.float32`` (see the README for where
+      float32 is accurate enough; the KLU backend is float64 only).
 
     **Returns:** an :class:`SPFCSystem`.
 
@@ -168,11 +175,13 @@ def spfc_system(topology: ContactTopology, rotations: bool = True, fixed=None) -
     b = b * topology.mask[:, None, None]
     body_dofs = np.arange(nb * dpb).reshape(nb, dpb)
     dofs = np.concatenate([body_dofs[topology.i], body_dofs[topology.j]], axis=1)
+    if jnp.dtype(dtype) not in (jnp.float32, jnp.float64):
+        raise ValueError(f"dtype must be float32 or float64, got {dtype}")
     return SPFCSystem(
-        i=jnp.asarray(topology.i), j=jnp.asarray(topology.j), b=jnp.asarray(b),
-        dofs=jnp.asarray(dofs, dtype=jnp.int32), mask=jnp.asarray(topology.mask, dtype=jnp.float64),
+        i=jnp.asarray(topology.i), j=jnp.asarray(topology.j), b=jnp.asarray(b, dtype=dtype),
+        dofs=jnp.asarray(dofs, dtype=jnp.int32), mask=jnp.asarray(topology.mask, dtype=dtype),
         free=jnp.asarray(~fixed.reshape(-1)), pattern=build_pattern(dofs, nb * dpb),
-        disk_area=jnp.asarray(np.pi * topology.radius**2), centre=jnp.asarray(centre), length=length,
+        disk_area=jnp.asarray(np.pi * topology.radius**2, dtype=dtype), centre=jnp.asarray(centre), length=length,
         n_disks=topology.n_disks, n_bodies=nb, rotations=rotations,
     )
 
@@ -181,14 +190,21 @@ def spfc_params(system: SPFCSystem, kn, kt, load=None, prescribed=None, eigen=No
     """:class:`SPFCParams` with scalar shortcuts broadcast to their full shapes.
 
     ``kn``, ``kt`` may be scalars or ``(nc,)`` arrays; ``load`` and ``prescribed``
-    default to zeros of shape ``(n_bodies, dpb)``.
+    default to zeros of shape ``(n_bodies, dpb)``. Everything is cast to the
+    system's dtype.
     """
     nc, shape = system.n_contacts, (system.n_bodies, system.dpb)
+
+    def cast(value, default_shape=None):
+        if value is None:
+            return None if default_shape is None else jnp.zeros(default_shape, dtype=system.dtype)
+        return jnp.asarray(value, dtype=system.dtype)
+
     return SPFCParams(
-        kn=jnp.broadcast_to(jnp.asarray(kn, dtype=jnp.float64), (nc,)),
-        kt=jnp.broadcast_to(jnp.asarray(kt, dtype=jnp.float64), (nc,)),
-        load=jnp.zeros(shape) if load is None else jnp.asarray(load, dtype=jnp.float64).reshape(shape),
-        prescribed=jnp.zeros(shape) if prescribed is None else jnp.asarray(prescribed, dtype=jnp.float64).reshape(shape),
-        eigen=None if eigen is None else jnp.broadcast_to(jnp.asarray(eigen, dtype=jnp.float64), (nc, 2)),
-        body_force=None if body_force is None else jnp.asarray(body_force, dtype=jnp.float64).reshape(2),
+        kn=jnp.broadcast_to(cast(kn), (nc,)),
+        kt=jnp.broadcast_to(cast(kt), (nc,)),
+        load=cast(load, shape).reshape(shape),
+        prescribed=cast(prescribed, shape).reshape(shape),
+        eigen=None if eigen is None else jnp.broadcast_to(cast(eigen), (nc, 2)),
+        body_force=None if body_force is None else cast(body_force).reshape(2),
     )

@@ -15,7 +15,7 @@ sequentially, one factorisation per batch member. A matrix that is not positive
 definite yields NaN, which the checked front end reports.
 
 Shapes: ``rows, cols: (nnz,) int32`` (both triangles), ``values: (nnz,)``,
-``rhs: (n,)``.
+``rhs: (n,)``, float64 or float32 (``values`` and ``rhs`` of one dtype).
 """
 
 from __future__ import annotations
@@ -46,8 +46,9 @@ def clear_cache() -> None:
 
 
 def _factor(n, rows, cols, values):
+    solver = cholespy.CholeskySolverF if values.dtype == np.float32 else cholespy.CholeskySolverD
     try:
-        return cholespy.CholeskySolverD(n, rows, cols, values, cholespy.MatrixType.COO)
+        return solver(n, rows, cols, values, cholespy.MatrixType.COO)
     except (RuntimeError, ValueError):  # not positive definite
         return None
 
@@ -56,8 +57,8 @@ def _solver_for(n, rows, cols, values):
     """The cached factor of this exact matrix, or a new one."""
     # callback buffers are read-only; cholespy wants writable C arrays
     rows, cols = np.array(rows, dtype=np.int32), np.array(cols, dtype=np.int32)
-    values = np.array(values, dtype=np.float64)
-    key = (n, values.size, hash(values.tobytes()), hash(rows.tobytes()), hash(cols.tobytes()))
+    values = np.array(values)
+    key = (n, values.dtype.str, values.size, hash(values.tobytes()), hash(rows.tobytes()), hash(cols.tobytes()))
     hit = _cache.get(key)
     if hit is not None and np.array_equal(hit[0], values) and np.array_equal(hit[1], rows) and np.array_equal(hit[2], cols):
         _cache.move_to_end(key)
@@ -73,10 +74,10 @@ def _host_solve(rows, cols, values, rhs):
     solver = _solver_for(rhs.shape[0], rows, cols, values)
     if solver is None:
         return np.full(rhs.shape, np.nan, dtype=rhs.dtype)
-    b = np.array(rhs, dtype=np.float64)
+    b = np.array(rhs, dtype=rhs.dtype)
     x = np.zeros_like(b)
     solver.solve(b, x)
-    return x.astype(rhs.dtype)
+    return x
 
 
 def cholesky_solve(rows, cols, values, rhs):

@@ -21,6 +21,7 @@ Both take the matrix as values on a :class:`SparsePattern`.
 from __future__ import annotations
 
 import jax
+import jax.numpy as jnp
 import klujax
 from jaxtyping import Array, Float
 
@@ -43,7 +44,7 @@ def linear_solve(
     values: Float[Array, " nnz"],
     rhs: Float[Array, " n"],
     method: str = "auto",
-    tol: float = 1e-12,
+    tol: float | None = None,
     maxiter: int | None = None,
     symmetric: bool = True,
 ) -> Float[Array, " n"]:
@@ -54,7 +55,8 @@ def linear_solve(
     - `pattern`, `values`: the matrix.
     - `rhs`: right-hand side, shape ``(n,)``.
     - `method`: ``"auto"``, ``"cholesky"``, ``"direct"`` or ``"cg"`` (module docstring).
-    - `tol`, `maxiter`: Krylov stopping rule (relative residual; default ``10 n``).
+    - `tol`, `maxiter`: Krylov stopping rule: relative residual (default 1e-12 in
+      float64, 1e-6 in float32) and iteration cap (default ``10 n``).
     - `symmetric`: whether ``K`` is symmetric (required by ``"cholesky"`` and ``"cg"``).
 
     **Returns:** ``x``, shape ``(n,)``.
@@ -66,10 +68,14 @@ def linear_solve(
     if method != "direct" and not symmetric:
         raise ValueError(f"linear solver {method!r} needs a symmetric matrix; use 'direct'")
     if method == "direct":
+        if values.dtype != jnp.float64:
+            raise ValueError("the KLU backend ('direct') is float64 only; use 'cholesky' or 'cg' in float32")
         return klujax.solve(pattern.rows, pattern.cols, values, rhs)
     if method == "cholesky":
         return cholesky.cholesky_solve(pattern.rows, pattern.cols, values, rhs)
     inv_diag = 1.0 / pattern.diagonal(values)
+    if tol is None:
+        tol = 1e-12 if values.dtype == jnp.float64 else 1e-6
     x, _ = jax.scipy.sparse.linalg.cg(
         lambda v: pattern.matvec(values, v), rhs, tol=tol, atol=0.0,
         maxiter=maxiter or 10 * pattern.n, M=lambda v: inv_diag * v,

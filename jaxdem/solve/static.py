@@ -32,7 +32,8 @@ from .linear import default_method, linear_solve
 if TYPE_CHECKING:  # the model layer imports this package's sparse pattern
     from ..models.spfc import SPFCParams, SPFCSystem
 
-RESIDUAL_TOL = 1e-8  # relative equilibrium residual above which :func:`solve` refuses the answer
+# relative equilibrium residual above which :func:`solve` refuses the answer, per dtype
+RESIDUAL_TOL = {"float64": 1e-8, "float32": 1e-3}
 
 
 class StaticSolution(eqx.Module):
@@ -70,7 +71,7 @@ def solve_static(
     free = system.free
     mask = system.mask
     k_ref = jnp.sum(params.kn * mask) / jnp.maximum(jnp.sum(mask), 1.0)
-    force_unit = k_ref * system.length * jnp.array([1.0, 1.0, system.length][: system.dpb])
+    force_unit = k_ref * system.length * jnp.array([1.0, 1.0, system.length][: system.dpb], dtype=system.dtype)
     k_scaled = jnp.stack([params.kn, params.kt], axis=1) / k_ref
 
     values = system.pattern.assemble(system.stiffness_blocks(k_scaled))
@@ -107,7 +108,7 @@ def solve(
     Raises :class:`~jaxdem.errors.InvalidParameterError` for negative or non-finite
     inputs, :class:`~jaxdem.errors.RigidBodyModeError` naming bodies that are not
     held, and :class:`~jaxdem.errors.SingularAssemblyError` when the solve returns
-    non-finite values or a residual above ``RESIDUAL_TOL``.
+    non-finite values or a residual above ``RESIDUAL_TOL`` (of its dtype).
     """
     from ..models.checks import check_params, check_supports
 
@@ -124,7 +125,7 @@ def solve(
         ) from None
     residual = float(sol.residual)
     finite = bool(np.isfinite(np.asarray(sol.displacement)).all())
-    if not finite or not residual <= RESIDUAL_TOL:
+    if not finite or not residual <= RESIDUAL_TOL[jnp.dtype(system.dtype).name]:
         cause = (
             "the Krylov solver did not converge (raise maxiter or use method='direct')"
             if (default_method() if method == "auto" else method) == "cg"
