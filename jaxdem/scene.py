@@ -15,8 +15,9 @@ the user's consistent units) is documented in the README; in short::
     [[walls]]      name, side | (point, normal), ux, uy, phi, force, moment
     [[disks]]      ids | near = side (within = radii), ux, uy, phi, force, moment
 
-A DOF given a number is prescribed to that value; ``"free"`` (the default for
-disks) leaves it free. Wall DOFs are prescribed to 0 unless said otherwise.
+A DOF given a number is prescribed to that value; ``"free"`` frees it. DOFs that
+no entry names stay as they start: disks free, walls prescribed to 0. Disk ids
+refer to the packing as loaded (after ``remove_floating``, if asked for).
 """
 
 from __future__ import annotations
@@ -114,14 +115,15 @@ class Scene:
 
         nb = topology.n_bodies
         fixed = np.zeros((nb, dpb), dtype=bool)
+        fixed[packing.n:] = True  # walls start fixed at 0, disks free
         prescribed = np.zeros((nb, dpb))
         load = np.zeros((nb, dpb))
         for n, w in enumerate(wall_specs):
-            _apply_bc(w, [packing.n + n], fixed, prescribed, load, dpb, f"[[walls]] #{n}", default_fixed=True)
+            _apply_bc(w, [packing.n + n], fixed, prescribed, load, dpb, f"[[walls]] #{n}")
         for n, d in enumerate(data.get("disks", [])):
             where = f"[[disks]] #{n}"
             _check_keys(d, "disks", where)
-            _apply_bc(d, _select_disks(d, packing, where), fixed, prescribed, load, dpb, where, default_fixed=False)
+            _apply_bc(d, _select_disks(d, packing, where), fixed, prescribed, load, dpb, where)
         system = spfc_system(topology, rotations=rotations, fixed=fixed)
 
         kn = _number(sp, "kn", "[springs]")
@@ -214,9 +216,12 @@ def _select_disks(spec: dict, packing: Packing, where: str) -> list[int]:
     return np.flatnonzero(gap[spec["near"]] <= within).tolist()
 
 
-def _apply_bc(spec, bodies, fixed, prescribed, load, dpb, where, default_fixed):
+def _apply_bc(spec, bodies, fixed, prescribed, load, dpb, where):
+    """Apply the DOF keys that ``spec`` names (others keep their state) and add its loads."""
     for k, name in enumerate(_DOF_NAMES[:dpb]):
-        value = spec.get(name, 0.0 if default_fixed else "free")
+        if name not in spec:
+            continue
+        value = spec[name]
         if value == "free":
             fixed[bodies, k] = False
             continue

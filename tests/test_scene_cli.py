@@ -72,6 +72,17 @@ def test_demo_runs_on_shipped_data(tmp_path, capsys):
     assert (tmp_path / "force_chains.png").stat().st_size > 10_000
 
 
+def test_later_entries_only_change_what_they_name(tmp_path):
+    text = LATTICE_SCENE + '[[disks]]\nnear = "left"\nforce = [1.0, 0.0]\n[[walls]]\nside = "top"\nuy = "free"\n'
+    (tmp_path / "s.toml").write_text(text)
+    scene = Scene.from_toml(tmp_path / "s.toml")
+    free = np.asarray(scene.system.free).reshape(-1, 3)
+    left = np.isclose(scene.packing.x[:, 0], scene.packing.x[:, 0].min())
+    assert not free[: scene.packing.n][left, 0].any()  # still held by the first entry
+    assert np.allclose(np.asarray(scene.params.load)[: scene.packing.n][left, 0], 1.0)
+    assert free[-1].tolist() == [False, True, False]  # top wall: only uy freed
+
+
 def test_gravity_and_eigenforce_tables(tmp_path):
     text = LATTICE_SCENE + '[gravity]\ndensity = 2500.0\n[eigenforces]\nlambda_n = -3.0\n'
     (tmp_path / "g.toml").write_text(text)
