@@ -1,0 +1,80 @@
+"""A hexagon with exact rigid-body modes and an exact patch test: the lowest-order
+virtual element (VEM) on the same edge-midpoint DOFs as the BEM hexagon.
+
+The DOFs are those of :mod:`jaxdem.elements.bem_hexagon`: one displacement per
+boundary element (``n`` per edge, counter-clockwise, ``(u_x, u_y)``), read as the
+element's mean displacement. The uniform strain of a displacement field follows
+from them exactly by the divergence theorem:
+
+    eps(u) = sym( 1/|Omega| sum_s L_s u_s (x) n_s ),
+
+so the consistency stiffness ``K_c = |Omega| B^T D B``, with ``eps = B u`` and
+``D`` Hooke's law, reproduces every uniform stress state exactly: the nodal
+forces are ``L_s sigma n_s``. The stabilisation acts only on the ``12 n - 6``
+DOF patterns that are not linear fields:
+``K_s = tau * tr(K_c) / (12 n) * (I - P)``, with ``P`` the orthogonal projector
+onto the six linear fields (two translations, the rotation, three strains)
+sampled at the nodes. Therefore:
+
+- ``K = K_c + K_s`` is symmetric and positive semi-definite;
+- its null space is exactly the three rigid-body modes;
+- the nodal forces of any displacement are self-equilibrated in force and moment;
+- the patch test holds to round-off.
+
+``tau`` (default 1) is the usual VEM scaling; it does not affect the patch test.
+
+:func:`vem_hexagon_stiffness` returns the traction stiffness (force per length
+per displacement), like :func:`jaxdem.elements.hexagon_stiffness`, so the two
+elements are interchangeable. It is differentiable in ``E``, ``nu``, ``a`` and
+``tau``.
+"""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from .bem_hexagon import check_elastic_constants, hexagon_boundary
+from .kelvin import effective_poisson
+
+UNIT_AREA = 1.5 * np.sqrt(3.0)  # area of the regular hexagon with side 1
+
+
+def _linear_fields(nodes: np.ndarray) -> np.ndarray:
+    """``(12 n, 6)``: translations x, y, rotation, strains xx, yy, xy at the nodes."""
+    x, y = nodes[:, 0], nodes[:, 1]
+    zero, one = np.zeros_like(x), np.ones_like(x)
+    fields = [(one, zero), (zero, one), (-y, x), (x, zero), (zero, y), (y, x)]
+    return np.stack([np.stack(f, axis=1).ravel() for f in fields], axis=1)
+
+
+def strain_operator(boundary) -> np.ndarray:
+    """``B`` ``(3, 12 n)``: Voigt strain ``(eps_xx, eps_yy, 2 eps_xy)`` of the unit hexagon."""
+    m = boundary.nodes.shape[0]
+    B = np.zeros((3, 2 * m))
+    w = boundary.lengths / UNIT_AREA
+    nx, ny = boundary.normals[:, 0], boundary.normals[:, 1]
+    B[0, 0::2] = w * nx
+    B[1, 1::2] = w * ny
+    B[2, 0::2] = w * ny
+    B[2, 1::2] = w * nx
+    return B
+
+
+def vem_hexagon_stiffness(E, nu, a, n: int = 1, orientation: str = "flat", plane: str = "strain", tau=1.0):
+    """Traction stiffness ``K`` (``(12 n, 12 n)``) of the VEM hexagon (module docstring)."""
+    if not any(isinstance(v, jax.core.Tracer) for v in (E, nu)):
+        check_elastic_constants(E, nu)
+    boundary = hexagon_boundary(n, orientation)
+    nu_k = effective_poisson(nu, plane)
+    lam = 2.0 * nu_k / (1.0 - 2.0 * nu_k)  # mu = 1
+    D = lam * jnp.asarray([[1.0, 1.0, 0.0], [1.0, 1.0, 0.0], [0.0, 0.0, 0.0]]) + jnp.diag(jnp.array([2.0, 2.0, 1.0]))
+    B = jnp.asarray(strain_operator(boundary))
+    Kc = UNIT_AREA * B.T @ D @ B
+    N = _linear_fields(boundary.nodes)
+    P = N @ np.linalg.solve(N.T @ N, N.T)
+    Ks = tau * jnp.trace(Kc) / Kc.shape[0] * jnp.asarray(np.eye(P.shape[0]) - P)
+    forces_per_traction = np.repeat(boundary.lengths, 2)[:, None]  # nodal force = L_s * traction
+    mu = E / (2.0 * (1.0 + nu))
+    return (mu / a) * (Kc + Ks) / forces_per_traction
