@@ -49,7 +49,8 @@ def random_packing(
     - `fraction`: target area fraction, below jamming (``< 0.84``).
     - `aspect`: ``H / W``; the box area follows from the disks and ``fraction``.
     - `dispersity`: ``uniform``: radii in ``[1 - d, 1 + d]``; ``lognormal``: sigma
-      of ``log r``. Radii are then scaled so that their mean is 1.
+      of ``log r``. Radii are then scaled so that their mean is 1 (times the
+      jamming factor, at most 3 % below 1 in fraction, when the disks jam first).
     - `distribution`: ``"uniform"`` or ``"lognormal"``.
     - `seed`: NumPy seed; the same seed gives the same packing.
     - `rounds`: radius-growth stages (from 60 % to 100 % of the final radii).
