@@ -89,3 +89,17 @@ def test_mechanism_inside_a_supported_cluster_is_a_singular_assembly(method):
     load[2, 0] = 1.0
     with pytest.raises(SingularAssemblyError, match="singular"):
         solve(system, jd.spfc_params(system, 1.0, 0.0, load=load), method=method)
+
+
+def test_cluster_hanging_from_one_contact_has_a_free_rotation_about_it():
+    # a block that touches a fixed disk at a single point can rotate about that point:
+    # no single translation or centroid rotation is free, only their combination
+    packing = jd.triangular_packing(4, 3)
+    anchor = np.array([[packing.x[1, 0], packing.x[:, 1].min() - 2.0]])
+    packing = jd.Packing(np.concatenate([packing.x, anchor]), np.ones(packing.n + 1))
+    topo = jd.detect_contacts(packing)
+    fixed = np.zeros((topo.n_bodies, 3), dtype=bool)
+    fixed[-1] = True
+    system = jd.spfc_system(topo, fixed=fixed)
+    with pytest.raises(RigidBodyModeError, match=r"1 unconstrained rigid-body mode\(s\) among \[a combination\]"):
+        solve(system, jd.spfc_params(system, 1.0, 0.5))

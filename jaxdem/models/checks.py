@@ -9,8 +9,9 @@
      singular on its free DOFs, e.g. a rotating disk with a single contact or any
      rotating disk when ``k_t = 0``;
   2. *rigid modes of a cluster*: the bodies that are not fully prescribed are
-     split into clusters connected by springs; for each cluster the rigid
-     translations (and the rotation) that cost no energy are tested against its
+     split into clusters connected by springs; for each cluster, every
+     combination of its rigid translations and rotation that costs no energy
+     (the null space of their 3x3 energy matrix) is tested against its
      prescribed DOFs.
 
 Both are sufficient conditions for a singular stiffness; whatever they miss is
@@ -93,42 +94,40 @@ def check_supports(system, params) -> None:
     centre = np.asarray(system.centre) / system.length
     for cluster in np.unique(label[moving]):
         members = np.flatnonzero((label == cluster) & moving)
-        modes = _rigid_modes(centre, members, dpb)
+        names, modes = _rigid_modes(centre, members, dpb)  # (3, n_dof) unit rigid motions
         inside = np.zeros(nb, dtype=bool)
         inside[members] = True
         touching = inside[i] | inside[j]
-        free_modes = []
-        for name, mode in modes:
-            jump = np.einsum("cra,ca->cr", b[touching], mode.reshape(-1)[dofs[touching]])
-            energy = np.sum(k[touching] * jump**2)
-            if energy <= ZERO_ENERGY * max(k[touching].sum(), 1e-300):
-                free_modes.append((name, mode))
-        if not free_modes:
+        # energy Gram matrix of the rigid motions: its null space holds every free
+        # combination (e.g. a rotation about the single contact that holds a cluster)
+        jumps = np.einsum("cra,mca->mcr", b[touching], modes[:, dofs[touching]])
+        gram = np.einsum("mcr,cr,ncr->mn", jumps, k[touching], jumps)
+        value, vector = np.linalg.eigh(gram)
+        null = vector[:, value <= ZERO_ENERGY * max(k[touching].sum(), 1e-300)]
+        if not null.shape[1]:
             continue
         held = ~free.reshape(-1)
-        restraint = np.stack([mode.reshape(-1)[held] for _, mode in free_modes], axis=1)
+        restraint = (modes.T @ null)[held]
         rank = np.linalg.matrix_rank(restraint, tol=1e-10) if restraint.size else 0
-        if rank < len(free_modes):
-            names = ", ".join(name for name, _ in free_modes)
+        if rank < null.shape[1]:
+            described = ", ".join(names[q] if np.isclose(np.abs(null[:, c]).max(), 1.0) else "a combination"
+                                  for c, q in enumerate(np.abs(null).argmax(axis=0)))
             raise RigidBodyModeError(
-                f"a cluster of {members.size} bodies has {len(free_modes) - rank} unconstrained rigid-body "
-                f"mode(s) among [{names}]: prescribe more DOFs or add walls. Bodies: "
+                f"a cluster of {members.size} bodies has {null.shape[1] - rank} unconstrained rigid-body "
+                f"mode(s) among [{described}]: prescribe more DOFs or add walls. Bodies: "
                 f"{_body_labels(system, members)}"
             )
 
-
 def _rigid_modes(centre, members, dpb):
-    """Unit rigid translations and the rotation about the cluster centroid, in scaled DOFs."""
+    """Names and ``(3, n_dof)`` unit rigid translations and rotation (about the cluster
+    centroid) of the ``members``, in scaled DOFs."""
     nb = centre.shape[0]
-    out = []
-    for axis, name in ((0, "translation x"), (1, "translation y")):
-        m = np.zeros((nb, dpb))
-        m[members, axis] = 1.0
-        out.append((name, m))
-    m = np.zeros((nb, dpb))
+    modes = np.zeros((3, nb, dpb))
+    modes[0, members, 0] = 1.0
+    modes[1, members, 1] = 1.0
     rel = centre[members] - centre[members].mean(axis=0)
-    m[members, 0], m[members, 1] = -rel[:, 1], rel[:, 0]
+    modes[2, members, 0], modes[2, members, 1] = -rel[:, 1], rel[:, 0]
     if dpb == 3:
-        m[members, 2] = 1.0
-    out.append(("rotation", m / max(np.abs(m).max(), 1e-300)))
-    return out
+        modes[2, members, 2] = 1.0
+    modes[2] /= max(np.abs(modes[2]).max(), 1e-300)
+    return ("translation x", "translation y", "rotation"), modes.reshape(3, -1)
