@@ -54,65 +54,99 @@ LOG_REFERENCE = 1.25  # rho / a: reference length of ln r in the Kelvin kernel
 
 
 @dataclass(frozen=True)
-class HexagonBoundary:
-    """Boundary elements of the unit hexagon (side 1, centre at the origin).
+class PolygonBoundary:
+    """Constant boundary elements of a convex polygon, lengths in units of ``a``.
 
-    ``nodes``, ``tangents``, ``normals``: ``(6 n, 2)``; ``lengths``: ``(6 n,)``;
-    ``moments``: dict of ``(6 n, 6 n)`` arrays (source node, element).
+    ``nodes``, ``tangents``, ``normals``: ``(s, 2)`` with ``s = n x edges``;
+    ``lengths``: ``(s,)``; ``area``: enclosed area; ``moments``: dict of ``(s, s)``
+    arrays (source node, element) of :func:`segment_moments`.
     """
 
     n: int
-    orientation: str
     vertices: np.ndarray
     nodes: np.ndarray
     tangents: np.ndarray
     normals: np.ndarray
     lengths: np.ndarray
+    area: float
     moments: dict
 
 
-@lru_cache(maxsize=32)
-def hexagon_boundary(n: int = 1, orientation: str = "flat") -> HexagonBoundary:
-    """The unit hexagon split into ``n`` constant elements per edge (cached)."""
+def polygon_boundary(vertices, n: int = 1) -> PolygonBoundary:
+    """Split each edge of the counter-clockwise polygon ``vertices`` into ``n`` elements."""
     if int(n) != n or n < 1:
         raise InvalidParameterError(f"elements per edge must be a positive integer, got {n}")
-    start = {"flat": -np.pi / 6.0, "pointy": 0.0}
-    if orientation not in start:
-        raise InvalidParameterError(f"orientation must be 'flat' or 'pointy', got {orientation!r}")
-    angles = start[orientation] + np.arange(7) * np.pi / 3.0
-    vertices = np.stack([np.cos(angles), np.sin(angles)], axis=1)
+    vertices = np.asarray(vertices, dtype=np.float64)
+    closed = np.concatenate([vertices, vertices[:1]])
+    area = 0.5 * float(np.sum(closed[:-1, 0] * closed[1:, 1] - closed[1:, 0] * closed[:-1, 1]))
+    if area <= 0:
+        raise InvalidParameterError("polygon vertices must be counter-clockwise with positive area")
     frac = np.arange(n + 1) / n
-    ends = np.concatenate([vertices[e] + np.outer(frac, vertices[e + 1] - vertices[e]) for e in range(6)])
-    ends = ends.reshape(6, n + 1, 2)
+    ends = np.stack([closed[e] + np.outer(frac, closed[e + 1] - closed[e]) for e in range(len(vertices))])
     p1, p2 = ends[:, :-1].reshape(-1, 2), ends[:, 1:].reshape(-1, 2)
     lengths = np.linalg.norm(p2 - p1, axis=1)
     tangents = (p2 - p1) / lengths[:, None]
     normals = np.stack([tangents[:, 1], -tangents[:, 0]], axis=1)
     nodes = 0.5 * (p1 + p2)
-    moments = segment_moments(nodes, nodes, 0.5 * lengths, tangents, normals, self_mask=np.eye(6 * n, dtype=bool))
-    return HexagonBoundary(n, orientation, vertices[:6], nodes, tangents, normals, lengths, moments)
+    moments = segment_moments(nodes, nodes, 0.5 * lengths, tangents, normals, self_mask=np.eye(len(nodes), dtype=bool))
+    return PolygonBoundary(int(n), vertices, nodes, tangents, normals, lengths, area, moments)
 
 
-def _outer(a, b):
-    return a[None, :, :, None] * b[None, :, None, :]  # (1, s, 2, 2) over elements
+def hexagon_vertices(orientation: str = "flat") -> np.ndarray:
+    """The six vertices of the unit regular hexagon (side 1, centre at the origin)."""
+    start = {"flat": -np.pi / 6.0, "pointy": 0.0}
+    if orientation not in start:
+        raise InvalidParameterError(f"orientation must be 'flat' or 'pointy', got {orientation!r}")
+    angles = start[orientation] + np.arange(6) * np.pi / 3.0
+    return np.stack([np.cos(angles), np.sin(angles)], axis=1)
 
 
-def bem_matrices(boundary: HexagonBoundary, nu):
-    """``G`` and ``H`` of the unit hexagon (``mu = 1``), each ``(12 n, 12 n)``."""
-    m = {k: jnp.asarray(v)[:, :, None, None] for k, v in boundary.moments.items()}
-    t, nn = jnp.asarray(boundary.tangents), jnp.asarray(boundary.normals)
-    tt, tn, ntm, nnm = _outer(t, t), _outer(t, nn), _outer(nn, t), _outer(nn, nn)
-    eye = jnp.eye(2)
-    half = jnp.asarray(0.5 * boundary.lengths)[None, :, None, None]
-    A = -1.0 / (8.0 * jnp.pi * (1.0 - nu))
-    B = -1.0 / (4.0 * jnp.pi * (1.0 - nu))
-    G = A * ((3.0 - 4.0 * nu) * eye * (m["I_ln"] - 2.0 * half * np.log(LOG_REFERENCE))
-             - (tt * m["I_tt"] + (tn + ntm) * m["I_tn"] + nnm * m["I_nn"]))
-    H = B * ((1.0 - 2.0 * nu) * eye * m["theta"] + 2.0 * (tt * m["J_tt"] + (tn + ntm) * m["J_tn"] + nnm * m["J_nn"])
-             - (1.0 - 2.0 * nu) * (tn - ntm) * m["L"])
+@lru_cache(maxsize=32)
+def hexagon_boundary(n: int = 1, orientation: str = "flat") -> PolygonBoundary:
+    """The unit hexagon split into ``n`` constant elements per edge (cached)."""
+    return polygon_boundary(hexagon_vertices(orientation), n)
+
+
+def bem_parts(boundary: PolygonBoundary) -> dict[str, np.ndarray]:
+    """The material-free parts of ``G`` and ``H`` (each ``(2 s, 2 s)``, NumPy).
+
+    ``G = A (M G_ln - G_rr)``, ``H = B ((1 - 2 nu) H_theta + 2 H_rr - (1 - 2 nu) H_skew)``
+    with ``A, B, M`` of :mod:`jaxdem.elements.kelvin` (``mu = 1``); see
+    :mod:`jaxdem.elements.segment_integrals` for the moments.
+    """
+    m = {k: v[:, :, None, None] for k, v in boundary.moments.items()}
+    t, nn = boundary.tangents, boundary.normals
+
+    def outer(a, b):
+        return a[None, :, :, None] * b[None, :, None, :]
+
+    tt, tn, nt, nnm = outer(t, t), outer(t, nn), outer(nn, t), outer(nn, nn)
+    eye = np.eye(2)
+    half = (0.5 * boundary.lengths)[None, :, None, None]
+    parts = {
+        "G_ln": eye * (m["I_ln"] - 2.0 * half * np.log(LOG_REFERENCE)),
+        "G_rr": tt * m["I_tt"] + (tn + nt) * m["I_tn"] + nnm * m["I_nn"],
+        "H_theta": eye * m["theta"],
+        "H_rr": tt * m["J_tt"] + (tn + nt) * m["J_tn"] + nnm * m["J_nn"],
+        "H_skew": (tn - nt) * m["L"],
+    }
     size = 2 * boundary.nodes.shape[0]
     # (source, element, i, k) -> rows (source, i), columns (element, k)
-    return (G.transpose(0, 2, 1, 3).reshape(size, size), H.transpose(0, 2, 1, 3).reshape(size, size))
+    return {k: v.transpose(0, 2, 1, 3).reshape(size, size) for k, v in parts.items()}
+
+
+def bem_from_parts(parts, nu):
+    """``G`` and ``H`` (``mu = 1``) from :func:`bem_parts` for the Poisson ratio ``nu``."""
+    A = -1.0 / (8.0 * jnp.pi * (1.0 - nu))
+    B = -1.0 / (4.0 * jnp.pi * (1.0 - nu))
+    G = A * ((3.0 - 4.0 * nu) * parts["G_ln"] - parts["G_rr"])
+    H = B * ((1.0 - 2.0 * nu) * (parts["H_theta"] - parts["H_skew"]) + 2.0 * parts["H_rr"])
+    return G, H
+
+
+def bem_matrices(boundary: PolygonBoundary, nu):
+    """``G`` and ``H`` of the polygon in units of ``a`` (``mu = 1``), each ``(2 s, 2 s)``."""
+    return bem_from_parts(bem_parts(boundary), nu)
 
 
 def check_elastic_constants(E, nu) -> None:
@@ -122,6 +156,20 @@ def check_elastic_constants(E, nu) -> None:
         raise InvalidParameterError(f"Young's modulus must be positive and finite, got {E}")
     if not (np.all(nu_ > -1.0) and np.all(nu_ < 0.5)):
         raise InvalidParameterError(f"Poisson ratio {nu} lies outside (-1, 0.5)")
+
+
+def bem_stiffness_from_parts(parts, E, nu, a, plane: str = "strain"):
+    """Traction stiffness ``K = mu / a * G^-1 (1/2 I + H)`` from :func:`bem_parts` (pure JAX)."""
+    G, H = bem_from_parts(parts, effective_poisson(nu, plane))
+    mu = E / (2.0 * (1.0 + nu))
+    return (mu / a) * jnp.linalg.solve(G, 0.5 * jnp.eye(G.shape[0]) + H)
+
+
+def bem_stiffness(boundary: PolygonBoundary, E, nu, a, plane: str = "strain"):
+    """Traction stiffness of a polygon whose ``boundary`` is given in units of ``a``."""
+    if not any(isinstance(v, jax.core.Tracer) for v in (E, nu)):  # traced values: checked by the caller
+        check_elastic_constants(E, nu)
+    return bem_stiffness_from_parts(bem_parts(boundary), E, nu, a, plane)
 
 
 def hexagon_stiffness(E, nu, a, n: int = 1, orientation: str = "flat", plane: str = "strain"):
@@ -138,9 +186,4 @@ def hexagon_stiffness(E, nu, a, n: int = 1, orientation: str = "flat", plane: st
     **Returns:** ``K`` with ``p = K u`` (module docstring). Nodal forces are
     ``lengths * a * p``.
     """
-    if not any(isinstance(v, jax.core.Tracer) for v in (E, nu)):  # traced values: checked by the caller
-        check_elastic_constants(E, nu)
-    nu_k = effective_poisson(nu, plane)
-    mu = E / (2.0 * (1.0 + nu))
-    G, H = bem_matrices(hexagon_boundary(n, orientation), nu_k)
-    return (mu / a) * jnp.linalg.solve(G, 0.5 * jnp.eye(G.shape[0]) + H)
+    return bem_stiffness(hexagon_boundary(n, orientation), E, nu, a, plane)

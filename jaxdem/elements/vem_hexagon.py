@@ -38,9 +38,6 @@ import numpy as np
 from .bem_hexagon import check_elastic_constants, hexagon_boundary
 from .kelvin import effective_poisson
 
-UNIT_AREA = 1.5 * np.sqrt(3.0)  # area of the regular hexagon with side 1
-
-
 def _linear_fields(nodes: np.ndarray) -> np.ndarray:
     """``(12 n, 6)``: translations x, y, rotation, strains xx, yy, xy at the nodes."""
     x, y = nodes[:, 0], nodes[:, 1]
@@ -50,10 +47,10 @@ def _linear_fields(nodes: np.ndarray) -> np.ndarray:
 
 
 def strain_operator(boundary) -> np.ndarray:
-    """``B`` ``(3, 12 n)``: Voigt strain ``(eps_xx, eps_yy, 2 eps_xy)`` of the unit hexagon."""
+    """``B`` ``(3, 2 s)``: Voigt strain ``(eps_xx, eps_yy, 2 eps_xy)`` from the node values."""
     m = boundary.nodes.shape[0]
     B = np.zeros((3, 2 * m))
-    w = boundary.lengths / UNIT_AREA
+    w = boundary.lengths / boundary.area
     nx, ny = boundary.normals[:, 0], boundary.normals[:, 1]
     B[0, 0::2] = w * nx
     B[1, 1::2] = w * ny
@@ -62,19 +59,38 @@ def strain_operator(boundary) -> np.ndarray:
     return B
 
 
-def vem_hexagon_stiffness(E, nu, a, n: int = 1, orientation: str = "flat", plane: str = "strain", tau=1.0):
-    """Traction stiffness ``K`` (``(12 n, 12 n)``) of the VEM hexagon (module docstring)."""
-    if not any(isinstance(v, jax.core.Tracer) for v in (E, nu)):
-        check_elastic_constants(E, nu)
-    boundary = hexagon_boundary(n, orientation)
+def vem_parts(boundary) -> dict[str, np.ndarray]:
+    """Material-free parts: ``K_c = mu (lam Kc_lam + Kc_mu)``, the stabilisation
+    projector ``S = I - P`` and the node lengths (NumPy)."""
+    B = strain_operator(boundary)
+    D_lam = np.array([[1.0, 1.0, 0.0], [1.0, 1.0, 0.0], [0.0, 0.0, 0.0]])
+    D_mu = np.diag([2.0, 2.0, 1.0])
+    N = _linear_fields(boundary.nodes - boundary.nodes.mean(axis=0))
+    return {
+        "Kc_lam": boundary.area * B.T @ D_lam @ B,
+        "Kc_mu": boundary.area * B.T @ D_mu @ B,
+        "S": np.eye(N.shape[0]) - N @ np.linalg.solve(N.T @ N, N.T),
+        "lengths": np.repeat(boundary.lengths, 2),
+    }
+
+
+def vem_stiffness_from_parts(parts, E, nu, a, plane: str = "strain", tau=1.0):
+    """Traction stiffness from :func:`vem_parts` (pure JAX)."""
     nu_k = effective_poisson(nu, plane)
     lam = 2.0 * nu_k / (1.0 - 2.0 * nu_k)  # mu = 1
-    D = lam * jnp.asarray([[1.0, 1.0, 0.0], [1.0, 1.0, 0.0], [0.0, 0.0, 0.0]]) + jnp.diag(jnp.array([2.0, 2.0, 1.0]))
-    B = jnp.asarray(strain_operator(boundary))
-    Kc = UNIT_AREA * B.T @ D @ B
-    N = _linear_fields(boundary.nodes)
-    P = N @ np.linalg.solve(N.T @ N, N.T)
-    Ks = tau * jnp.trace(Kc) / Kc.shape[0] * jnp.asarray(np.eye(P.shape[0]) - P)
-    forces_per_traction = np.repeat(boundary.lengths, 2)[:, None]  # nodal force = L_s * traction
+    Kc = lam * parts["Kc_lam"] + parts["Kc_mu"]
+    Ks = tau * jnp.trace(Kc) / Kc.shape[0] * parts["S"]
     mu = E / (2.0 * (1.0 + nu))
-    return (mu / a) * (Kc + Ks) / forces_per_traction
+    return (mu / a) * (Kc + Ks) / parts["lengths"][:, None]  # nodal force = L_s * traction
+
+
+def vem_stiffness(boundary, E, nu, a, plane: str = "strain", tau=1.0):
+    """Traction stiffness of the VEM polygon whose ``boundary`` is in units of ``a``."""
+    if not any(isinstance(v, jax.core.Tracer) for v in (E, nu)):
+        check_elastic_constants(E, nu)
+    return vem_stiffness_from_parts(vem_parts(boundary), E, nu, a, plane, tau)
+
+
+def vem_hexagon_stiffness(E, nu, a, n: int = 1, orientation: str = "flat", plane: str = "strain", tau=1.0):
+    """Traction stiffness ``K`` (``(12 n, 12 n)``) of the VEM hexagon (module docstring)."""
+    return vem_stiffness(hexagon_boundary(n, orientation), E, nu, a, plane, tau)

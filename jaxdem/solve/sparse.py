@@ -2,14 +2,16 @@
 
 A stiffness matrix ``K`` of size ``n x n`` is stored as COO values on a pattern
 ``(rows, cols)`` of ``nnz`` unique entries, built once on the host from the DOF
-lists of the element blocks (contacts, hexagons). Assembly inside ``jit`` is a
-single ``segment_sum`` of the ``(n_blocks, m, m)`` block values into the ``nnz``
-slots, so ``K``'s shape never changes and one compiled function serves every
-parameter value, batch member and load step. The pattern always holds the full
-diagonal, which is where prescribed DOFs get their unit pivot.
+lists of the element blocks (contacts, hexagons, interface springs; one or
+several groups of equal block size). Assembly inside ``jit`` is a ``segment_sum``
+of the ``(n_blocks, m, m)`` block values of each group into the ``nnz`` slots, so
+``K``'s shape never changes and one compiled function serves every parameter
+value, batch member and load step. The pattern always holds the full diagonal,
+which is where prescribed DOFs get their unit pivot.
 
-Shapes: ``rows, cols: (nnz,) int32``; ``slots: (n_blocks, m*m) int32`` maps block
-entry ``(a, b)`` of block ``e`` to ``slots[e, a*m + b]``; ``diag: (n,) int32``.
+Shapes: ``rows, cols: (nnz,) int32``; ``slots``: one ``(n_blocks, m*m) int32``
+array per group, mapping entry ``(a, b)`` of block ``e`` to ``slots[e, a*m + b]``;
+``diag: (n,) int32``.
 """
 
 from __future__ import annotations
@@ -26,7 +28,7 @@ class SparsePattern(eqx.Module):
 
     rows: Int[Array, " nnz"]
     cols: Int[Array, " nnz"]
-    slots: Int[Array, "blocks mm"]
+    slots: tuple[Int[Array, "blocks mm"], ...]
     diag: Int[Array, " n"]
     n: int = eqx.field(static=True)
 
@@ -34,9 +36,11 @@ class SparsePattern(eqx.Module):
     def nnz(self) -> int:
         return int(self.rows.shape[0])
 
-    def assemble(self, blocks: Float[Array, "blocks m m"]) -> Float[Array, " nnz"]:
-        """Sum block values into the pattern's ``nnz`` slots."""
-        return jax.ops.segment_sum(blocks.reshape(-1), self.slots.reshape(-1), num_segments=self.nnz)
+    def assemble(self, *blocks: Float[Array, "blocks m m"]) -> Float[Array, " nnz"]:
+        """Sum the block values of each group (in build order) into the ``nnz`` slots."""
+        values = jnp.concatenate([b.reshape(-1) for b in blocks])
+        slots = jnp.concatenate([s.reshape(-1) for s in self.slots])
+        return jax.ops.segment_sum(values, slots, num_segments=self.nnz)
 
     def matvec(self, values: Float[Array, " nnz"], x: Float[Array, " n"]) -> Float[Array, " n"]:
         """``K @ x`` for ``K`` given by ``values`` on this pattern."""
@@ -54,31 +58,34 @@ class SparsePattern(eqx.Module):
         )
 
 
-def build_pattern(dofs: np.ndarray, n: int) -> SparsePattern:
+def build_pattern(dofs, n: int) -> SparsePattern:
     """Pattern of ``sum_e P_e^T k_e P_e`` for blocks with global DOF lists ``dofs``.
 
     **Arguments:**
 
-    - `dofs`: ``(n_blocks, m)`` global DOF indices of each block.
+    - `dofs`: ``(n_blocks, m)`` global DOF indices of each block, or a list of
+      such arrays (one per group; block sizes may differ between groups).
     - `n`: total number of DOFs.
 
     **Returns:** the :class:`SparsePattern` (diagonal always included).
     """
-    dofs = np.asarray(dofs, dtype=np.int64)
-    m = dofs.shape[1]
-    r = np.repeat(dofs, m, axis=1).ravel()
-    c = np.tile(dofs, (1, m)).ravel()
+    groups = [np.asarray(d, dtype=np.int64) for d in (dofs if isinstance(dofs, (list, tuple)) else [dofs])]
+    keys, sizes = [], []
+    for d in groups:
+        m = d.shape[1]
+        keys.append(np.repeat(d, m, axis=1).ravel() * n + np.tile(d, (1, m)).ravel())
+        sizes.append(keys[-1].size)
     eye = np.arange(n)
-    keys = np.concatenate([r * n + c, eye * n + eye])
-    unique, inverse = np.unique(keys, return_inverse=True)
+    unique, inverse = np.unique(np.concatenate(keys + [eye * n + eye]), return_inverse=True)
     if unique.size >= 2**31:
         raise ValueError("pattern too large for int32 indices")
-    slots = inverse[: r.size].reshape(dofs.shape[0], m * m)
-    diag = inverse[r.size:]
+    bounds = np.cumsum([0] + sizes)
+    slots = tuple(jnp.asarray(inverse[a:b].reshape(d.shape[0], d.shape[1] ** 2), dtype=jnp.int32)
+                  for a, b, d in zip(bounds, bounds[1:], groups))
     return SparsePattern(
         rows=jnp.asarray(unique // n, dtype=jnp.int32),
         cols=jnp.asarray(unique % n, dtype=jnp.int32),
-        slots=jnp.asarray(slots, dtype=jnp.int32),
-        diag=jnp.asarray(diag, dtype=jnp.int32),
+        slots=slots,
+        diag=jnp.asarray(inverse[bounds[-1]:], dtype=jnp.int32),
         n=int(n),
     )

@@ -53,6 +53,21 @@ class StaticSolution(eqx.Module):
     residual: Float[Array, ""]
 
 
+def constrained_solve(pattern, values, load, free, u_presc, method="auto", maxiter=None, symmetric=True):
+    """Solve ``K u = load`` on the free DOFs with ``u = u_presc`` on the others.
+
+    Prescribed rows and columns stay in the fixed pattern: their couplings move to
+    the right-hand side and they get a unit pivot. Returns ``u`` and the coupling
+    forces ``K u_presc`` (the forces the prescribed motion alone would cause).
+    """
+    keep = free[pattern.rows] & free[pattern.cols]
+    pivot = jnp.zeros_like(values).at[pattern.diag].set(jnp.where(free, 0.0, 1.0))
+    coupling = pattern.matvec(values, u_presc)
+    rhs = jnp.where(free, load - coupling, u_presc)
+    reduced = jnp.where(keep, values, 0.0) + pivot
+    return linear_solve(pattern, reduced, rhs, method, maxiter=maxiter, symmetric=symmetric), coupling
+
+
 def solve_static(
     system: SPFCSystem, params: SPFCParams, method: str = "auto", maxiter: int | None = None
 ) -> StaticSolution:
@@ -82,12 +97,7 @@ def solve_static(
     load = load.reshape(-1)
     u_presc = jnp.where(free, 0.0, (params.prescribed / system.dof_scale()).reshape(-1))
 
-    keep = free[system.pattern.rows] & free[system.pattern.cols]
-    constrained_pivot = jnp.zeros_like(values).at[system.pattern.diag].set(jnp.where(free, 0.0, 1.0))
-    reduced = jnp.where(keep, values, 0.0) + constrained_pivot
-    coupling = system.pattern.matvec(values, u_presc)  # forces the prescribed motion alone would cause
-    rhs = jnp.where(free, load - coupling, u_presc)
-    u = linear_solve(system.pattern, reduced, rhs, method, maxiter=maxiter)
+    u, coupling = constrained_solve(system.pattern, values, load, free, u_presc, method, maxiter)
 
     U = u.reshape(system.n_bodies, system.dpb) * system.dof_scale()
     F = system.contact_forces(U, params)

@@ -1,0 +1,142 @@
+"""Free hexagon element method (FHEM, paper section 2): elastic cells joined by penalty springs.
+
+Every cell of a :class:`~jaxdem.geometry.honeycomb.PolygonMesh` is an elastic
+element of :mod:`jaxdem.elements` (``"bem"``: the paper's constant-element BEM
+cell, eq. 2-4; ``"vem"``: the virtual element with exact patch test). It has one
+node at the midpoint of each edge, with DOFs ``(u_x, u_y)``; global DOF
+``2 * edge + k``. A cell's nodal forces are ``f = L a K u`` (eq. 4 times the
+element length). Two cells that share an edge are joined at their two nodes by
+the penalty springs of eq. (6): with the first cell's outward normal ``n`` and
+``t = (-n_y, n_x)``, the interface traction on it is
+
+    p = (k_n n n^T + k_t t t^T) (u^+ - u^-),   k_n = alpha E / a,  k_t = kt_ratio k_n,
+
+and the nodal force is ``L p`` (equal and opposite on the second cell).
+
+Equilibrium: ``sum_cells L a K u + springs = f_ext + reactions``. With BEM cells
+the matrix is non-symmetric (KLU); with VEM cells it is symmetric (Cholesky).
+The solve runs in units of ``a`` and ``E``, so the answer does not depend on the
+unit system. Gravity (eq. 4's ``V``) and Eshelby forces (eq. 5) are not part of
+this model yet.
+"""
+
+from __future__ import annotations
+
+import equinox as eqx
+import jax.numpy as jnp
+import numpy as np
+from jaxtyping import Array, Bool, Float, Int
+
+from ..elements import ELEMENTS, polygon_boundary
+from ..geometry.honeycomb import PolygonMesh
+from ..solve.sparse import SparsePattern, build_pattern
+
+DEFAULT_ALPHA = 1e4  # penalty k_n a / E; interface compliance costs ~0.5 / alpha on stiffness
+
+
+class FHEMParams(eqx.Module):
+    """Differentiable inputs (user units): ``E``, ``nu``, penalty ``alpha = k_n a / E``,
+    ``kt_ratio = k_t / k_n``, nodal ``load`` and ``prescribed`` values ``(n_nodes, 2)``,
+    VEM stabilisation ``tau``."""
+
+    E: Float[Array, ""]
+    nu: Float[Array, ""]
+    alpha: Float[Array, ""]
+    kt_ratio: Float[Array, ""]
+    load: Float[Array, "nodes 2"]
+    prescribed: Float[Array, "nodes 2"]
+    tau: Float[Array, ""]
+
+
+class FHEMSystem(eqx.Module):
+    """Static topology of an FHEM assembly (build with :func:`fhem_system`)."""
+
+    parts: tuple  # per cell shape: dict of material-free element matrices and "dof_lengths"
+    group_dofs: tuple  # per cell shape: (cells, 2 * edges) DOFs
+    spring_dofs: Int[Array, "ni 4"]
+    spring_frame: Float[Array, "ni 2 2"]  # rows n, t of the first cell's edge
+    spring_length: Float[Array, " ni"]  # units of a
+    node_length: Float[Array, " nodes"]  # units of a
+    free: Bool[Array, " ndof"]
+    pattern: SparsePattern
+    a: float = eqx.field(static=True)
+    element: str = eqx.field(static=True)
+    plane: str = eqx.field(static=True)
+
+    @property
+    def n_nodes(self) -> int:
+        return int(self.node_length.shape[0])
+
+    def cell_blocks(self, params: FHEMParams):
+        """Nodal-force stiffness of every cell shape, in units of ``E`` (``a = 1``)."""
+        stiffness = ELEMENTS[self.element][1]
+        kwargs = {"tau": params.tau} if self.element == "vem" else {}
+        blocks = []
+        for parts, dofs in zip(self.parts, self.group_dofs):
+            K = stiffness(parts, 1.0, params.nu, 1.0, self.plane, **kwargs)
+            blocks.append(jnp.broadcast_to(parts["dof_lengths"][:, None] * K, (dofs.shape[0],) + K.shape))
+        return blocks
+
+    def spring_blocks(self, params: FHEMParams):
+        """``[[S, -S], [-S, S]]`` with ``S = L alpha (n n^T + kt_ratio t t^T)`` (units of ``E``)."""
+        n, t = self.spring_frame[:, 0], self.spring_frame[:, 1]
+        S = params.alpha * self.spring_length[:, None, None] * (
+            n[:, :, None] * n[:, None, :] + params.kt_ratio * t[:, :, None] * t[:, None, :])
+        return jnp.block([[S, -S], [-S, S]])
+
+    def jumps(self, U):
+        """Interface jumps ``(u^+ - u^-) . (n, t)``, shape ``(ni, 2)``."""
+        u = U.reshape(-1)[self.spring_dofs]
+        return jnp.einsum("cre,ce->cr", self.spring_frame, u[:, 2:] - u[:, :2])
+
+
+def fhem_system(mesh: PolygonMesh, element: str = "bem", plane: str = "strain", fixed=None) -> FHEMSystem:
+    """Build the FHEM system of ``mesh`` with cells of kind ``element``.
+
+    **Arguments:**
+
+    - `mesh`: from :func:`jaxdem.geometry.honeycomb.honeycomb_rectangle`.
+    - `element`: ``"bem"`` or ``"vem"`` (:data:`jaxdem.elements.ELEMENTS`).
+    - `plane`: ``"strain"`` or ``"stress"``.
+    - `fixed`: ``(n_nodes, 2)`` mask of prescribed nodal DOFs (default none).
+    """
+    if element not in ELEMENTS:
+        raise ValueError(f"unknown element {element!r}; use one of {sorted(ELEMENTS)}")
+    n_nodes = mesh.edge_cell.size
+    keys = [tuple(np.round(c, 9).ravel()) for c in mesh.cells]
+    shapes = {}
+    for cell, key in enumerate(keys):
+        shapes.setdefault(key, []).append(cell)
+    parts, group_dofs = [], []
+    for cells in shapes.values():
+        boundary = polygon_boundary(mesh.cells[cells[0]])
+        part = dict(ELEMENTS[element][0](boundary), dof_lengths=np.repeat(boundary.lengths, 2))
+        parts.append({k: jnp.asarray(v) for k, v in part.items()})
+        edges = np.stack([np.arange(mesh.cell_first_edge[c], mesh.cell_first_edge[c + 1]) for c in cells])
+        group_dofs.append(np.stack([2 * edges, 2 * edges + 1], axis=-1).reshape(len(cells), -1))
+    a_, b_ = mesh.interfaces[:, 0], mesh.interfaces[:, 1]
+    spring_dofs = np.stack([2 * a_, 2 * a_ + 1, 2 * b_, 2 * b_ + 1], axis=1)
+    normal = mesh.edge_normal[a_]
+    frame = np.stack([normal, np.stack([-normal[:, 1], normal[:, 0]], axis=1)], axis=1)
+    fixed = np.zeros((n_nodes, 2), dtype=bool) if fixed is None else np.asarray(fixed, dtype=bool)
+    return FHEMSystem(
+        parts=tuple(parts), group_dofs=tuple(jnp.asarray(d, dtype=jnp.int32) for d in group_dofs),
+        spring_dofs=jnp.asarray(spring_dofs, dtype=jnp.int32), spring_frame=jnp.asarray(frame),
+        spring_length=jnp.asarray(mesh.edge_length[a_] / mesh.a), node_length=jnp.asarray(mesh.edge_length / mesh.a),
+        free=jnp.asarray(~fixed.reshape(-1)), pattern=build_pattern(list(group_dofs) + [spring_dofs], 2 * n_nodes),
+        a=mesh.a, element=element, plane=plane,
+    )
+
+
+def fhem_params(system: FHEMSystem, E, nu, alpha=DEFAULT_ALPHA, kt_ratio=1.0, load=None, prescribed=None, tau=1.0):
+    """:class:`FHEMParams` with defaults (zero loads and prescribed values)."""
+    shape = (system.n_nodes, 2)
+
+    def arr(v, default):
+        return jnp.zeros(shape) if v is None else jnp.asarray(v, dtype=jnp.float64).reshape(default)
+
+    return FHEMParams(
+        E=jnp.asarray(E, dtype=jnp.float64), nu=jnp.asarray(nu, dtype=jnp.float64),
+        alpha=jnp.asarray(alpha, dtype=jnp.float64), kt_ratio=jnp.asarray(kt_ratio, dtype=jnp.float64),
+        load=arr(load, shape), prescribed=arr(prescribed, shape), tau=jnp.asarray(tau, dtype=jnp.float64),
+    )

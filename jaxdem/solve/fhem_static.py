@@ -1,0 +1,47 @@
+"""One static solve of an FHEM assembly (:mod:`jaxdem.models.fhem`).
+
+Pure and differentiable in ``E``, ``nu``, the penalty and the loads. The
+material and geometry scaling is taken out before the solve: values are in units
+of ``E``, lengths of ``a``, so the same physical problem in m/Pa or mm/MPa gives
+the same numbers. BEM cells make the matrix non-symmetric, so ``"auto"`` picks KLU.
+VEM cells keep it symmetric, and ``"auto"`` picks Cholesky.
+"""
+
+from __future__ import annotations
+
+import equinox as eqx
+import jax.numpy as jnp
+from jaxtyping import Array, Float
+
+from .static import constrained_solve
+
+
+class FHEMSolution(eqx.Module):
+    """``displacement`` ``(nodes, 2)``; ``interface_traction`` ``(ni, 2)`` normal and
+    tangential, tension positive; ``reaction`` ``(nodes, 2)`` nodal forces of the
+    supports; ``residual`` relative equilibrium residual on the free DOFs."""
+
+    displacement: Float[Array, "nodes 2"]
+    interface_traction: Float[Array, "ni 2"]
+    reaction: Float[Array, "nodes 2"]
+    residual: Float[Array, ""]
+
+
+def solve_fhem_static(system, params, method: str = "auto") -> FHEMSolution:
+    """Static equilibrium of an FHEM assembly (module docstring)."""
+    values = system.pattern.assemble(*system.cell_blocks(params), system.spring_blocks(params))
+    force_unit = params.E * system.a
+    load = (params.load / force_unit).reshape(-1)
+    u_presc = jnp.where(system.free, 0.0, (params.prescribed / system.a).reshape(-1))
+    u, coupling = constrained_solve(system.pattern, values, load, system.free, u_presc, method,
+                                    symmetric=system.element == "vem")
+    imbalance = system.pattern.matvec(values, u) - load
+    free = system.free
+    scale = jnp.linalg.norm(load) + jnp.linalg.norm(jnp.where(free, coupling, 0.0)) + jnp.linalg.norm(
+        jnp.where(free, 0.0, imbalance))
+    residual = jnp.linalg.norm(jnp.where(free, imbalance, 0.0)) / jnp.where(scale > 0, scale, 1.0)
+    U = u.reshape(-1, 2) * system.a
+    stiff = params.alpha * jnp.array([1.0, 1.0]) * jnp.stack([jnp.ones(()), params.kt_ratio])
+    traction = params.E * stiff * system.jumps(U) / system.a
+    reaction = jnp.where(free, 0.0, imbalance).reshape(-1, 2) * force_unit
+    return FHEMSolution(U, traction, reaction, residual)

@@ -1,0 +1,106 @@
+"""FHEM assemblies: honeycomb meshes, penalty-joined cells, exact answers for the block."""
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+from helpers import central_difference, relative_error
+
+from jaxdem.geometry.honeycomb import honeycomb_rectangle
+from jaxdem.models.fhem import fhem_params, fhem_system
+from jaxdem.solve.fhem_static import solve_fhem_static
+
+
+def test_honeycomb_rectangle_has_straight_faces_and_no_area_error():
+    mesh = honeycomb_rectangle(4, 3, a=0.2)
+    assert mesh.area == pytest.approx(mesh.width * mesh.height, rel=1e-14)
+    assert mesh.width == pytest.approx(4 * np.sqrt(3) * 0.2) and mesh.height == pytest.approx(4.5 * 0.2)
+    assert sorted({len(c) for c in mesh.cells}) == [4, 5, 6]  # quarter, half and whole hexagons
+    normals = mesh.edge_normal[mesh.interfaces]
+    assert np.abs(normals[:, 0] + normals[:, 1]).max() < 1e-14
+    assert np.abs(mesh.edge_mid[mesh.interfaces[:, 0]] - mesh.edge_mid[mesh.interfaces[:, 1]]).max() < 1e-12
+    faces, counts = np.unique(mesh.face, return_counts=True)
+    assert faces.tolist() == ["bottom", "left", "right", "top"]
+    for name, length in (("left", mesh.height), ("right", mesh.height), ("bottom", mesh.width), ("top", mesh.width)):
+        assert mesh.edge_length[mesh.external[mesh.face == name]].sum() == pytest.approx(length, rel=1e-13)
+
+
+def _tension_block(element, nx=4, E=1.0, nu=0.25, alpha=1e4, a=1.0, stress=1e-3):
+    """Uniaxial tension in x (plane strain): relative errors of E' and nu' and the solution."""
+    mesh = honeycomb_rectangle(nx, nx, a)
+    nodes = mesh.edge_cell.size
+    side = {f: mesh.external[mesh.face == f] for f in ("left", "right", "top", "bottom")}
+    fixed = np.zeros((nodes, 2), dtype=bool)
+    fixed[side["left"], 0] = True
+    fixed[side["left"][np.argmin(mesh.edge_mid[side["left"], 1])], 1] = True
+    system = fhem_system(mesh, element, fixed=fixed)
+    load = np.zeros((nodes, 2))
+    load[side["right"], 0] = stress * mesh.edge_length[side["right"]]
+    return mesh, system, side, fhem_params(system, E, nu, alpha=alpha, load=load)
+
+
+def _moduli(mesh, side, sol, E, nu, stress):
+    U = np.asarray(sol.displacement)
+    eps_x = U[side["right"], 0].mean() / mesh.width
+    eps_y = (U[side["top"], 1].mean() - U[side["bottom"], 1].mean()) / mesh.height
+    return stress / eps_x / (E / (1 - nu**2)) - 1.0, -eps_y / eps_x / (nu / (1 - nu)) - 1.0
+
+
+def test_vem_block_is_exact_up_to_the_penalty_compliance():
+    errors = {}
+    for alpha in (1e3, 1e4):
+        mesh, system, side, params = _tension_block("vem", alpha=alpha)
+        sol = solve_fhem_static(system, params)
+        assert float(sol.residual) < 1e-9
+        errors[alpha] = _moduli(mesh, side, sol, 1.0, 0.25, 1e-3)
+    # measured: E' error -5.6e-5 at alpha = 1e4 (about -0.56 / alpha), ten times more at 1e3
+    assert abs(errors[1e4][0]) < 1e-4 and abs(errors[1e4][1]) < 1e-4
+    assert errors[1e3][0] / errors[1e4][0] == pytest.approx(10.0, rel=0.02)
+
+
+def test_bem_block_errors_are_those_of_the_paper_element():
+    mesh, system, side, params = _tension_block("bem")
+    sol = solve_fhem_static(system, params)
+    dE, dnu = _moduli(mesh, side, sol, 1.0, 0.25, 1e-3)
+    # measured for a 4 x 4 block: E' -1.85 %, nu' +25.2 % (the n = 1 cell's patch-test error)
+    assert dE == pytest.approx(-0.0185, abs=5e-4)
+    assert dnu == pytest.approx(0.252, abs=5e-3)
+
+
+def test_rigid_motion_of_the_boundary_strains_nothing_in_vem_cells():
+    mesh = honeycomb_rectangle(3, 3)
+    nodes = mesh.edge_cell.size
+    fixed = np.zeros((nodes, 2), dtype=bool)
+    fixed[mesh.external] = True
+    x = mesh.edge_mid
+    rigid = np.stack([1e-3 - 2e-3 * x[:, 1], -5e-4 + 2e-3 * x[:, 0]], axis=1)
+    for element, tol in (("vem", 1e-10), ("bem", None)):
+        system = fhem_system(mesh, element, fixed=fixed)
+        sol = solve_fhem_static(system, fhem_params(system, 1.0, 0.3, prescribed=rigid))
+        error = np.abs(np.asarray(sol.displacement) - rigid).max() / np.abs(rigid).max()
+        if tol is None:
+            assert error > 1e-2  # the BEM cell does not annihilate the rotation (measured 3.6 %)
+        else:  # measured: 3e-12 (the penalty's conditioning), tractions 3e-14 vs alpha E u / a ~ 10
+            assert error < tol and float(jnp.abs(sol.interface_traction).max()) < 1e-10
+
+
+def test_same_answer_in_m_pa_and_mm_mpa():
+    mesh, system, side, params = _tension_block("bem", E=30e9, nu=0.2, a=0.05, stress=2e6)
+    mesh_mm, system_mm, side_mm, params_mm = _tension_block("bem", E=30e3, nu=0.2, a=50.0, stress=2.0)
+    u = np.asarray(solve_fhem_static(system, params).displacement)
+    u_mm = np.asarray(solve_fhem_static(system_mm, params_mm).displacement)
+    assert relative_error(u_mm * 1e-3, u) < 1e-10
+
+
+@pytest.mark.parametrize("element", ["bem", "vem"])
+def test_gradients_wrt_E_nu_and_penalty(element):
+    mesh, system, side, params = _tension_block(element, nx=2)
+
+    def gauge(x):
+        E, nu, alpha = x
+        p = fhem_params(system, E, nu, alpha=alpha, load=params.load)
+        return solve_fhem_static(system, p).displacement[side["right"], 0].mean()
+
+    x = np.array([1.3, 0.22, 50.0])
+    g = jax.grad(gauge)(jnp.asarray(x))
+    assert relative_error(g, central_difference(jax.jit(gauge), x, 1e-6)) < 1e-6  # measured ~1e-9
