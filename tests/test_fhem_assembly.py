@@ -104,3 +104,12 @@ def test_gradients_wrt_E_nu_and_penalty(element):
     x = np.array([1.3, 0.22, 50.0])
     g = jax.grad(gauge)(jnp.asarray(x))
     assert relative_error(g, central_difference(jax.jit(gauge), x, 1e-6)) < 1e-6  # measured ~1e-9
+
+
+@pytest.mark.parametrize("E, nu, alpha", [(0.0, 0.2, 1e4), (1.0, 0.5, 1e4), (1.0, 0.2, -1.0)])
+def test_bad_fhem_parameters(E, nu, alpha):
+    from jaxdem.errors import InvalidParameterError
+
+    system = fhem_system(honeycomb_rectangle(1, 1))
+    with pytest.raises(InvalidParameterError):
+        fhem_params(system, E, nu, alpha=alpha)

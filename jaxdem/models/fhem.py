@@ -23,15 +23,20 @@ this model yet.
 from __future__ import annotations
 
 import equinox as eqx
+import jax
 import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Bool, Float, Int
 
 from ..elements import ELEMENTS, polygon_boundary
+from ..elements.bem_hexagon import check_elastic_constants
+from ..errors import InvalidParameterError
 from ..geometry.honeycomb import PolygonMesh
 from ..solve.sparse import SparsePattern, build_pattern
 
-DEFAULT_ALPHA = 1e4  # penalty k_n a / E; interface compliance costs ~0.5 / alpha on stiffness
+# penalty k_n a / E. Measured on a VEM block in float64: stiffness error -0.56 / alpha
+# down to 5.6e-7 at 1e6; beyond ~1e7 round-off takes over (residual ~ alpha * 1e-15).
+DEFAULT_ALPHA = 1e6
 
 
 class FHEMParams(eqx.Module):
@@ -129,8 +134,16 @@ def fhem_system(mesh: PolygonMesh, element: str = "bem", plane: str = "strain", 
 
 
 def fhem_params(system: FHEMSystem, E, nu, alpha=DEFAULT_ALPHA, kt_ratio=1.0, load=None, prescribed=None, tau=1.0):
-    """:class:`FHEMParams` with defaults (zero loads and prescribed values)."""
+    """:class:`FHEMParams` with defaults (zero loads and prescribed values).
+
+    Concrete inputs are checked: ``E > 0``, ``-1 < nu < 0.5``, ``alpha > 0`` and
+    ``kt_ratio >= 0`` (:class:`~jaxdem.errors.InvalidParameterError`).
+    """
     shape = (system.n_nodes, 2)
+    if not any(isinstance(v, jax.core.Tracer) for v in (E, nu, alpha, kt_ratio)):
+        check_elastic_constants(E, nu)
+        if not (np.isfinite(alpha) and alpha > 0 and np.isfinite(kt_ratio) and kt_ratio >= 0):
+            raise InvalidParameterError(f"penalty alpha must be positive and kt_ratio >= 0, got {alpha}, {kt_ratio}")
 
     def arr(v, default):
         return jnp.zeros(shape) if v is None else jnp.asarray(v, dtype=jnp.float64).reshape(default)
