@@ -74,13 +74,13 @@ def test_rigid_motion_of_the_boundary_strains_nothing_in_vem_cells():
     fixed[mesh.external] = True
     x = mesh.edge_mid
     rigid = np.stack([1e-3 - 2e-3 * x[:, 1], -5e-4 + 2e-3 * x[:, 0]], axis=1)
-    for element, tol in (("vem", 1e-10), ("bem", None)):
+    for element, tol in (("vem", 1e-9), ("bem", None)):
         system = fhem_system(mesh, element, fixed=fixed)
         sol = solve_fhem_static(system, fhem_params(system, 1.0, 0.3, prescribed=rigid))
         error = np.abs(np.asarray(sol.displacement) - rigid).max() / np.abs(rigid).max()
         if tol is None:
             assert error > 1e-2  # the BEM cell does not annihilate the rotation (measured 3.6 %)
-        else:  # measured: 3e-12 (the penalty's conditioning), tractions 3e-14 vs alpha E u / a ~ 10
+        else:  # measured at the default alpha = 1e6: 3.8e-10, the penalty's round-off (3e-12 at 1e4)
             assert error < tol and float(jnp.abs(sol.interface_traction).max()) < 1e-10
 
 
