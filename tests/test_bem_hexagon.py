@@ -203,3 +203,14 @@ def test_gradients_wrt_E_nu_and_size():
 def test_bad_element_input(E, nu, n, orientation):
     with pytest.raises(InvalidParameterError):
         hexagon_stiffness(E, nu, 1.0, n=n, orientation=orientation)
+
+
+def test_rigid_rotation_leaves_a_net_moment_on_the_paper_cell():
+    # why BEM-cell assemblies are far too stiff in bending (tests/test_fhem_assembly.py)
+    boundary = hexagon_boundary(1)
+    K = np.asarray(hexagon_stiffness(2.5, 0.25, 1.0))  # mu = 1, a = 1
+    rot = np.stack([-boundary.nodes[:, 1], boundary.nodes[:, 0]], 1).ravel()
+    f = (K @ rot).reshape(-1, 2) * boundary.lengths[:, None]
+    assert np.abs(f.sum(axis=0)).max() < 1e-14
+    moment = np.sum(boundary.nodes[:, 0] * f[:, 1] - boundary.nodes[:, 1] * f[:, 0])
+    assert moment == pytest.approx(1.4618, abs=1e-3)  # measured 1.46177 mu a^2 per unit rotation
