@@ -115,29 +115,33 @@ def test_bad_fhem_parameters(E, nu, alpha):
         fhem_params(system, E, nu, alpha=alpha)
 
 
-def _fhem_cantilever(rows, element):
-    """Cantilever [0, 16 sqrt(3)] x [0, 6] (a = 4 / rows), clamped left, uniform shear right."""
-    a = 4.0 / rows
-    mesh = honeycomb_rectangle(4 * rows, rows, a)
-    nodes = mesh.edge_cell.size
-    left, right = mesh.external[mesh.face == "left"], mesh.external[mesh.face == "right"]
-    fixed = np.zeros((nodes, 2), dtype=bool)
-    fixed[left] = True
-    system = fhem_system(mesh, element, fixed=fixed)
-    load = np.zeros((nodes, 2))
-    load[right, 1] = -1e-3 * mesh.edge_length[right]
-    U = np.asarray(solve_fhem_static(system, fhem_params(system, 1.0, 0.25, load=load)).displacement)
-    return np.sum(U[right, 1] * mesh.edge_length[right]) / mesh.edge_length[right].sum(), mesh
-
-
 def test_cantilever_against_a_fine_fem_continuum():
-    from fem_reference import cantilever_tip
+    from cantilever import E, HEIGHT, LENGTH, NU, TRACTION, cantilever_tip, fhem_cantilever
 
-    reference = cantilever_tip(16 * np.sqrt(3.0), 6.0, 1.0, 0.25, -1e-3)  # P2, 37 570 DOF; converged to 1e-4
-    vem = [(_fhem_cantilever(rows, "vem")[0] / reference - 1.0) for rows in (4, 8)]
+    reference = cantilever_tip(LENGTH, HEIGHT, E, NU, TRACTION)  # P2, 37 570 DOF; converged to 1e-4
+
+    def error(rows, element):
+        system, params, tip = fhem_cantilever(rows, element)
+        return tip(solve_fhem_static(system, params).displacement) / reference - 1.0
+
+    vem = [error(rows, "vem") for rows in (4, 8)]
     # measured: +16.7 %, +4.9 % (+1.4 % at 16 rows): too soft, converging like h^1.8
     assert vem[0] == pytest.approx(0.167, abs=5e-3) and vem[1] == pytest.approx(0.049, abs=3e-3)
-    bem = [(_fhem_cantilever(rows, "bem")[0] / reference - 1.0) for rows in (4, 8)]
+    bem = [error(rows, "bem") for rows in (4, 8)]
     # the paper's cell resists rigid rotation (a net moment 1.46 mu a^2 theta per cell), so the
     # beam is ~20 times too stiff and refinement does not help: measured -96.0 %, -95.6 %
     assert bem[0] < -0.9 and bem[1] < -0.9
+
+
+def test_unsupported_or_overstiff_assemblies_are_named():
+    from jaxdem.errors import SingularAssemblyError
+    from jaxdem.solve.fhem_static import solve_fhem
+
+    mesh, system, side, params = _tension_block("vem")
+    assert float(solve_fhem(system, params).residual) < 1e-9
+    for element in ("vem", "bem"):  # nothing prescribed: rigid-body modes (Cholesky NaN, KLU singular pivot)
+        free = fhem_system(mesh, element)
+        with pytest.raises(SingularAssemblyError, match="not held"):
+            solve_fhem(free, fhem_params(free, 1.0, 0.25, load=params.load))
+    with pytest.raises(SingularAssemblyError, match="too large"):  # residual 1e-3 at alpha = 1e12
+        solve_fhem(system, fhem_params(system, 1.0, 0.25, alpha=1e12, load=params.load))

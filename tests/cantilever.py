@@ -1,0 +1,62 @@
+"""The plane-strain cantilever case: FHEM set-up and the P2 finite element continuum
+reference (scikit-fem), shared by the tests and the error-vs-time benchmark.
+
+Beam ``LENGTH x HEIGHT``, clamped at ``x = 0``, uniform shear traction
+``TRACTION`` on ``x = LENGTH``; the measured quantity is the mean vertical
+displacement of the free end.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from skfem import Basis, ElementTriP2, ElementVector, FacetBasis, LinearForm, MeshTri, asm, condense, solve
+from skfem.models.elasticity import lame_parameters, linear_elasticity
+
+from jaxdem.geometry.honeycomb import honeycomb_rectangle
+from jaxdem.models.fhem import fhem_params, fhem_system
+
+LENGTH, HEIGHT, E, NU, TRACTION = 16 * np.sqrt(3.0), 6.0, 1.0, 0.25, -1e-3
+
+
+def fhem_cantilever(rows, element):
+    """``(system, params, tip)`` of the FHEM cantilever with ``rows`` cells through the
+    depth (side ``a = 4 / rows``); ``tip(U)`` averages the end deflection."""
+    mesh = honeycomb_rectangle(4 * rows, rows, 4.0 / rows)
+    nodes = mesh.edge_cell.size
+    left, right = mesh.external[mesh.face == "left"], mesh.external[mesh.face == "right"]
+    fixed = np.zeros((nodes, 2), dtype=bool)
+    fixed[left] = True
+    system = fhem_system(mesh, element, fixed=fixed)
+    load = np.zeros((nodes, 2))
+    load[right, 1] = TRACTION * mesh.edge_length[right]
+    weights = mesh.edge_length[right] / mesh.edge_length[right].sum()
+
+    def tip(U):
+        return float(np.sum(np.asarray(U)[right, 1] * weights))
+
+    return system, fhem_params(system, E, NU, load=load), tip
+
+
+def cantilever_tip(length, height, E, nu, traction, refine=4):
+    """Mean vertical displacement of the free end of a plane-strain cantilever,
+    clamped at ``x = 0``, with a uniform shear traction on ``x = length``."""
+    return cantilever_fem(length, height, E, nu, traction, refine)[0]
+
+
+def cantilever_fem(length, height, E, nu, traction, refine=4):
+    """``(tip deflection, number of DOF)`` of :func:`cantilever_tip`."""
+    mesh = MeshTri.init_tensor(np.linspace(0, length, int(8 * length / height) + 1),
+                               np.linspace(0, height, 9)).refined(refine - 2)
+    element = ElementVector(ElementTriP2())
+    basis = Basis(mesh, element)
+    lam, mu = lame_parameters(E, nu)
+    K = asm(linear_elasticity(lam, mu), basis)
+    end = FacetBasis(mesh, element, facets=mesh.facets_satisfying(lambda x: np.isclose(x[0], length)))
+
+    @LinearForm
+    def vertical(v, w):
+        return v[1]
+
+    weights = asm(vertical, end)
+    u = solve(*condense(K, traction * weights, D=basis.get_dofs(lambda x: np.isclose(x[0], 0.0)).all()))
+    return float(weights @ u) / height, int(basis.N)
