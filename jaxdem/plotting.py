@@ -1,7 +1,9 @@
-"""Matplotlib figures of SPFC results (host side, non-interactive backend).
+"""Matplotlib figures of SPFC and FHEM results (host side, non-interactive backend).
 
 :func:`force_chain` draws the disks and, on every contact, a segment whose width
 is proportional to ``|N|``: compression blue, tension red (tension positive).
+:func:`fhem_deformed` draws the FHEM cells displaced (magnified) and coloured by
+a stress component.
 """
 
 from __future__ import annotations
@@ -13,7 +15,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
-from matplotlib.collections import LineCollection, PatchCollection  # noqa: E402
+from matplotlib.collections import LineCollection, PatchCollection, PolyCollection  # noqa: E402
 from matplotlib.patches import Circle  # noqa: E402
 
 
@@ -51,3 +53,33 @@ def force_chain(scene, solution, path: str | Path, title: str | None = None, max
 def _aspect(packing) -> float:
     xmin, ymin, xmax, ymax = packing.bounds()
     return (ymax - ymin) / max(xmax - xmin, 1e-300)
+
+
+def fhem_deformed(mesh, U, stress, path, component: int = 0, magnify: float | None = None) -> Path:
+    """Write a PNG of the FHEM ``mesh`` deformed by the nodal ``U`` ``(nodes, 2)`` and coloured
+    by ``stress[:, component]`` (``0, 1, 2`` = ``s_xx, s_yy, s_xy``; one value per cell).
+
+    Cell vertices move with the mean of the two edge nodes beside them. ``magnify``
+    defaults to 10 % of the mesh size over the largest displacement.
+    """
+    U = np.asarray(U)
+    if magnify is None:
+        magnify = 0.1 * max(mesh.width, mesh.height) / max(np.abs(U).max(), 1e-300)
+    polygons = []
+    for c, (cell, centre) in enumerate(zip(mesh.cells, mesh.centres)):
+        edges = np.arange(mesh.cell_first_edge[c], mesh.cell_first_edge[c + 1])
+        vertex_u = 0.5 * (U[edges] + U[np.roll(edges, 1)])  # vertex k sits between edges k - 1 and k
+        polygons.append(centre + cell * mesh.a + magnify * vertex_u)
+    fig, ax = plt.subplots(figsize=(7, 7 * max(0.3, min(2.0, mesh.height / mesh.width))))
+    collection = PolyCollection(polygons, array=np.asarray(stress)[:, component], cmap="viridis",
+                                edgecolors="k", linewidths=0.3)
+    ax.add_collection(collection)
+    fig.colorbar(collection, ax=ax, label=["stress xx", "stress yy", "stress xy"][component])
+    ax.set_aspect("equal")
+    ax.autoscale_view()
+    ax.set_title(f"FHEM deformed mesh (displacements x {magnify:.3g})", fontsize=10)
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=130, bbox_inches="tight")
+    plt.close(fig)
+    return path

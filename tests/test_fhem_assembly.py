@@ -145,3 +145,17 @@ def test_unsupported_or_overstiff_assemblies_are_named():
             solve_fhem(free, fhem_params(free, 1.0, 0.25, load=params.load))
     with pytest.raises(SingularAssemblyError, match="too large"):  # residual 1e-3 at alpha = 1e12
         solve_fhem(system, fhem_params(system, 1.0, 0.25, alpha=1e12, load=params.load))
+
+
+def test_cell_stress_of_the_tension_block_and_the_deformed_mesh_plot(tmp_path):
+    from jaxdem.plotting import fhem_deformed
+
+    mesh, system, side, params = _tension_block("vem", stress=2e-3)
+    sol = solve_fhem_static(system, params)
+    stress = np.asarray(system.cell_stress(params, sol.displacement))
+    assert stress.shape == (mesh.n_cells, 3)
+    # uniform uniaxial stress: s_xx = 2e-3, s_yy = s_xy = 0 in every cell (measured to ~1e-7)
+    assert np.abs(stress - [2e-3, 0.0, 0.0]).max() < 1e-6
+    path = fhem_deformed(mesh, sol.displacement, stress, tmp_path / "deformed.png")
+    png = path.read_bytes()
+    assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 10_000

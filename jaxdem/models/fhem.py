@@ -56,8 +56,9 @@ class FHEMParams(eqx.Module):
 class FHEMSystem(eqx.Module):
     """Static topology of an FHEM assembly (build with :func:`fhem_system`)."""
 
-    parts: tuple  # per cell shape: dict of material-free element matrices and "dof_lengths"
+    parts: tuple  # per cell shape: material-free element matrices, "dof_lengths", "nodes", "area"
     group_dofs: tuple  # per cell shape: (cells, 2 * edges) DOFs
+    group_cells: tuple  # per cell shape: (cells,) cell indices
     spring_dofs: Int[Array, "ni 4"]
     spring_frame: Float[Array, "ni 2 2"]  # rows n, t of the first cell's edge
     spring_length: Float[Array, " ni"]  # units of a
@@ -89,6 +90,25 @@ class FHEMSystem(eqx.Module):
             n[:, :, None] * n[:, None, :] + params.kt_ratio * t[:, :, None] * t[:, None, :])
         return jnp.block([[S, -S], [-S, S]])
 
+    def cell_stress(self, params: FHEMParams, U):
+        """Mean stress of every cell, ``(n_cells, 3)`` as ``(s_xx, s_yy, s_xy)`` (user units).
+
+        By the mean-stress theorem ``sigma = sym(sum_s x_s (x) f_s) / |Omega|``, with the nodal
+        forces ``f = L a K u`` of the cell. For VEM cells this is exactly ``D eps(u)`` (the
+        stabilisation forces are orthogonal to linear fields); for BEM cells, whose
+        tractions are not moment-free, it is the symmetric part.
+        """
+        n_cells = int(sum(c.shape[0] for c in self.group_cells))
+        out = jnp.zeros((n_cells, 3))
+        u = (U / self.a).reshape(-1)
+        for parts, dofs, cells, block in zip(self.parts, self.group_dofs, self.group_cells, self.cell_blocks(params)):
+            f = jnp.einsum("ab,cb->ca", block[0], u[dofs]).reshape(dofs.shape[0], -1, 2)
+            x = parts["nodes"] - parts["nodes"].mean(axis=0)
+            m = jnp.einsum("sa,csb->cab", x, f) / parts["area"]
+            sigma = 0.5 * (m + jnp.swapaxes(m, 1, 2)) * params.E
+            out = out.at[cells].set(jnp.stack([sigma[:, 0, 0], sigma[:, 1, 1], sigma[:, 0, 1]], axis=1))
+        return out
+
     def jumps(self, U):
         """Interface jumps ``(u^+ - u^-) . (n, t)``, shape ``(ni, 2)``."""
         u = U.reshape(-1)[self.spring_dofs]
@@ -115,7 +135,8 @@ def fhem_system(mesh: PolygonMesh, element: str = "bem", plane: str = "strain", 
     parts, group_dofs = [], []
     for cells in shapes.values():
         boundary = polygon_boundary(mesh.cells[cells[0]])
-        part = dict(ELEMENTS[element][0](boundary), dof_lengths=np.repeat(boundary.lengths, 2))
+        part = dict(ELEMENTS[element][0](boundary), dof_lengths=np.repeat(boundary.lengths, 2),
+                    nodes=boundary.nodes, area=np.asarray(boundary.area))
         parts.append({k: jnp.asarray(v) for k, v in part.items()})
         edges = np.stack([np.arange(mesh.cell_first_edge[c], mesh.cell_first_edge[c + 1]) for c in cells])
         group_dofs.append(np.stack([2 * edges, 2 * edges + 1], axis=-1).reshape(len(cells), -1))
@@ -126,6 +147,7 @@ def fhem_system(mesh: PolygonMesh, element: str = "bem", plane: str = "strain", 
     fixed = np.zeros((n_nodes, 2), dtype=bool) if fixed is None else np.asarray(fixed, dtype=bool)
     return FHEMSystem(
         parts=tuple(parts), group_dofs=tuple(jnp.asarray(d, dtype=jnp.int32) for d in group_dofs),
+        group_cells=tuple(jnp.asarray(c, dtype=jnp.int32) for c in shapes.values()),
         spring_dofs=jnp.asarray(spring_dofs, dtype=jnp.int32), spring_frame=jnp.asarray(frame),
         spring_length=jnp.asarray(mesh.edge_length[a_] / mesh.a), node_length=jnp.asarray(mesh.edge_length / mesh.a),
         free=jnp.asarray(~fixed.reshape(-1)), pattern=build_pattern(list(group_dofs) + [spring_dofs], 2 * n_nodes),
