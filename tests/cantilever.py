@@ -18,18 +18,21 @@ from jaxdem.models.fhem import fhem_params, fhem_system
 LENGTH, HEIGHT, E, NU, TRACTION = 16 * np.sqrt(3.0), 6.0, 1.0, 0.25, -1e-3
 
 
-def fhem_cantilever(rows, element):
+def fhem_cantilever(rows, element, n=1):
     """``(system, params, tip)`` of the FHEM cantilever with ``rows`` cells through the
-    depth (side ``a = 4 / rows``); ``tip(U)`` averages the end deflection."""
+    depth (side ``a = 4 / rows``), ``n`` boundary elements per cell edge; ``tip(U)``
+    averages the end deflection."""
     mesh = honeycomb_rectangle(4 * rows, rows, 4.0 / rows)
-    nodes = mesh.edge_cell.size
-    left, right = mesh.external[mesh.face == "left"], mesh.external[mesh.face == "right"]
+    nodes = mesh.edge_cell.size * n
+    left = (mesh.external[mesh.face == "left"][:, None] * n + np.arange(n)).ravel()
+    right = (mesh.external[mesh.face == "right"][:, None] * n + np.arange(n)).ravel()
     fixed = np.zeros((nodes, 2), dtype=bool)
     fixed[left] = True
-    system = fhem_system(mesh, element, fixed=fixed)
+    system = fhem_system(mesh, element, fixed=fixed, n=n)
+    length = np.asarray(system.node_length)[right] * mesh.a
     load = np.zeros((nodes, 2))
-    load[right, 1] = TRACTION * mesh.edge_length[right]
-    weights = mesh.edge_length[right] / mesh.edge_length[right].sum()
+    load[right, 1] = TRACTION * length
+    weights = length / length.sum()
 
     def tip(U):
         return float(np.sum(np.asarray(U)[right, 1] * weights))

@@ -159,3 +159,15 @@ def test_cell_stress_of_the_tension_block_and_the_deformed_mesh_plot(tmp_path):
     path = fhem_deformed(mesh, sol.displacement, stress, tmp_path / "deformed.png")
     png = path.read_bytes()
     assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 10_000
+
+
+def test_refining_the_paper_cell_edges_helps_bending_only_slowly():
+    from cantilever import E, HEIGHT, LENGTH, NU, TRACTION, cantilever_tip, fhem_cantilever
+
+    reference = cantilever_tip(LENGTH, HEIGHT, E, NU, TRACTION, refine=3)
+    errors = []
+    for n in (1, 2, 4):
+        system, params, tip = fhem_cantilever(4, "bem", n=n)
+        errors.append(tip(solve_fhem_static(system, params).displacement) / reference - 1.0)
+    # measured: -96.0 %, -90.5 %, -79.7 % (-62.5 % with n = 8): the rotation error falls with n
+    assert errors == pytest.approx([-0.960, -0.905, -0.797], abs=5e-3)

@@ -68,10 +68,15 @@ class FHEMSystem(eqx.Module):
     a: float = eqx.field(static=True)
     element: str = eqx.field(static=True)
     plane: str = eqx.field(static=True)
+    per_edge: int = eqx.field(static=True, default=1)
 
     @property
     def n_nodes(self) -> int:
         return int(self.node_length.shape[0])
+
+    def edge_nodes(self, edges) -> np.ndarray:
+        """Node indices of the mesh ``edges`` (``per_edge`` nodes each, in order)."""
+        return (np.asarray(edges)[:, None] * self.per_edge + np.arange(self.per_edge)).ravel()
 
     def cell_blocks(self, params: FHEMParams):
         """Nodal-force stiffness of every cell shape, in units of ``E`` (``a = 1``)."""
@@ -115,7 +120,7 @@ class FHEMSystem(eqx.Module):
         return jnp.einsum("cre,ce->cr", self.spring_frame, u[:, 2:] - u[:, :2])
 
 
-def fhem_system(mesh: PolygonMesh, element: str = "bem", plane: str = "strain", fixed=None) -> FHEMSystem:
+def fhem_system(mesh: PolygonMesh, element: str = "bem", plane: str = "strain", fixed=None, n: int = 1) -> FHEMSystem:
     """Build the FHEM system of ``mesh`` with cells of kind ``element``.
 
     **Arguments:**
@@ -124,34 +129,40 @@ def fhem_system(mesh: PolygonMesh, element: str = "bem", plane: str = "strain", 
     - `element`: ``"bem"`` or ``"vem"`` (:data:`jaxdem.elements.ELEMENTS`).
     - `plane`: ``"strain"`` or ``"stress"``.
     - `fixed`: ``(n_nodes, 2)`` mask of prescribed nodal DOFs (default none).
+    - `n`: boundary elements per cell edge; node ``n * edge + k`` is the ``k``-th
+      along the edge, counter-clockwise in its cell (:meth:`FHEMSystem.edge_nodes`).
     """
     if element not in ELEMENTS:
         raise ValueError(f"unknown element {element!r}; use one of {sorted(ELEMENTS)}")
-    n_nodes = mesh.edge_cell.size
+    n_nodes = mesh.edge_cell.size * n
     keys = [tuple(np.round(c, 9).ravel()) for c in mesh.cells]
     shapes = {}
     for cell, key in enumerate(keys):
         shapes.setdefault(key, []).append(cell)
     parts, group_dofs = [], []
     for cells in shapes.values():
-        boundary = polygon_boundary(mesh.cells[cells[0]])
+        boundary = polygon_boundary(mesh.cells[cells[0]], n)
         part = dict(ELEMENTS[element][0](boundary), dof_lengths=np.repeat(boundary.lengths, 2),
                     nodes=boundary.nodes, area=np.asarray(boundary.area))
         parts.append({k: jnp.asarray(v) for k, v in part.items()})
         edges = np.stack([np.arange(mesh.cell_first_edge[c], mesh.cell_first_edge[c + 1]) for c in cells])
-        group_dofs.append(np.stack([2 * edges, 2 * edges + 1], axis=-1).reshape(len(cells), -1))
-    a_, b_ = mesh.interfaces[:, 0], mesh.interfaces[:, 1]
+        nodes = (edges[:, :, None] * n + np.arange(n)).reshape(len(cells), -1)
+        group_dofs.append(np.stack([2 * nodes, 2 * nodes + 1], axis=-1).reshape(len(cells), -1))
+    # the k-th node of an edge faces the (n - 1 - k)-th node of the same edge seen from the other cell
+    a_ = (mesh.interfaces[:, :1] * n + np.arange(n)).ravel()
+    b_ = (mesh.interfaces[:, 1:] * n + np.arange(n)[::-1]).ravel()
     spring_dofs = np.stack([2 * a_, 2 * a_ + 1, 2 * b_, 2 * b_ + 1], axis=1)
-    normal = mesh.edge_normal[a_]
+    normal = np.repeat(mesh.edge_normal[mesh.interfaces[:, 0]], n, axis=0)
     frame = np.stack([normal, np.stack([-normal[:, 1], normal[:, 0]], axis=1)], axis=1)
+    node_length = np.repeat(mesh.edge_length / (n * mesh.a), n)
     fixed = np.zeros((n_nodes, 2), dtype=bool) if fixed is None else np.asarray(fixed, dtype=bool)
     return FHEMSystem(
         parts=tuple(parts), group_dofs=tuple(jnp.asarray(d, dtype=jnp.int32) for d in group_dofs),
         group_cells=tuple(jnp.asarray(c, dtype=jnp.int32) for c in shapes.values()),
         spring_dofs=jnp.asarray(spring_dofs, dtype=jnp.int32), spring_frame=jnp.asarray(frame),
-        spring_length=jnp.asarray(mesh.edge_length[a_] / mesh.a), node_length=jnp.asarray(mesh.edge_length / mesh.a),
+        spring_length=jnp.asarray(node_length[a_]), node_length=jnp.asarray(node_length),
         free=jnp.asarray(~fixed.reshape(-1)), pattern=build_pattern(list(group_dofs) + [spring_dofs], 2 * n_nodes),
-        a=mesh.a, element=element, plane=plane,
+        a=mesh.a, element=element, plane=plane, per_edge=int(n),
     )
 
 
