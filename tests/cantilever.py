@@ -13,7 +13,7 @@ from skfem import Basis, ElementTriP2, ElementVector, FacetBasis, LinearForm, Me
 from skfem.models.elasticity import lame_parameters, linear_elasticity
 
 from jaxdem.geometry.honeycomb import honeycomb_rectangle
-from jaxdem.models.fhem import fhem_params, fhem_system
+from jaxdem.models.fhem import edge_nodes, fhem_params, fhem_system
 
 LENGTH, HEIGHT, E, NU, TRACTION = 16 * np.sqrt(3.0), 6.0, 1.0, 0.25, -1e-3
 
@@ -24,8 +24,8 @@ def fhem_cantilever(rows, element, n=1):
     averages the end deflection."""
     mesh = honeycomb_rectangle(4 * rows, rows, 4.0 / rows)
     nodes = mesh.edge_cell.size * n
-    left = (mesh.external[mesh.face == "left"][:, None] * n + np.arange(n)).ravel()
-    right = (mesh.external[mesh.face == "right"][:, None] * n + np.arange(n)).ravel()
+    left = edge_nodes(mesh.external[mesh.face == "left"], n)
+    right = edge_nodes(mesh.external[mesh.face == "right"], n)
     fixed = np.zeros((nodes, 2), dtype=bool)
     fixed[left] = True
     system = fhem_system(mesh, element, fixed=fixed, n=n)

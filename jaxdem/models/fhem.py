@@ -74,10 +74,6 @@ class FHEMSystem(eqx.Module):
     def n_nodes(self) -> int:
         return int(self.node_length.shape[0])
 
-    def edge_nodes(self, edges) -> np.ndarray:
-        """Node indices of the mesh ``edges`` (``per_edge`` nodes each, in order)."""
-        return (np.asarray(edges)[:, None] * self.per_edge + np.arange(self.per_edge)).ravel()
-
     def cell_blocks(self, params: FHEMParams):
         """Nodal-force stiffness of every cell shape, in units of ``E`` (``a = 1``)."""
         stiffness = ELEMENTS[self.element][1]
@@ -120,6 +116,11 @@ class FHEMSystem(eqx.Module):
         return jnp.einsum("cre,ce->cr", self.spring_frame, u[:, 2:] - u[:, :2])
 
 
+def edge_nodes(edges, n: int = 1) -> np.ndarray:
+    """Node indices of the mesh ``edges`` with ``n`` boundary elements per edge, in order."""
+    return (np.asarray(edges)[:, None] * n + np.arange(n)).ravel()
+
+
 def fhem_system(mesh: PolygonMesh, element: str = "bem", plane: str = "strain", fixed=None, n: int = 1) -> FHEMSystem:
     """Build the FHEM system of ``mesh`` with cells of kind ``element``.
 
@@ -130,7 +131,7 @@ def fhem_system(mesh: PolygonMesh, element: str = "bem", plane: str = "strain", 
     - `plane`: ``"strain"`` or ``"stress"``.
     - `fixed`: ``(n_nodes, 2)`` mask of prescribed nodal DOFs (default none).
     - `n`: boundary elements per cell edge; node ``n * edge + k`` is the ``k``-th
-      along the edge, counter-clockwise in its cell (:meth:`FHEMSystem.edge_nodes`).
+      along the edge, counter-clockwise in its cell (:func:`edge_nodes`).
     """
     if element not in ELEMENTS:
         raise ValueError(f"unknown element {element!r}; use one of {sorted(ELEMENTS)}")
@@ -146,11 +147,11 @@ def fhem_system(mesh: PolygonMesh, element: str = "bem", plane: str = "strain", 
                     nodes=boundary.nodes, area=np.asarray(boundary.area))
         parts.append({k: jnp.asarray(v) for k, v in part.items()})
         edges = np.stack([np.arange(mesh.cell_first_edge[c], mesh.cell_first_edge[c + 1]) for c in cells])
-        nodes = (edges[:, :, None] * n + np.arange(n)).reshape(len(cells), -1)
+        nodes = edge_nodes(edges.ravel(), n).reshape(len(cells), -1)
         group_dofs.append(np.stack([2 * nodes, 2 * nodes + 1], axis=-1).reshape(len(cells), -1))
     # the k-th node of an edge faces the (n - 1 - k)-th node of the same edge seen from the other cell
-    a_ = (mesh.interfaces[:, :1] * n + np.arange(n)).ravel()
-    b_ = (mesh.interfaces[:, 1:] * n + np.arange(n)[::-1]).ravel()
+    a_ = edge_nodes(mesh.interfaces[:, 0], n)
+    b_ = edge_nodes(mesh.interfaces[:, 1], n).reshape(-1, n)[:, ::-1].ravel()
     spring_dofs = np.stack([2 * a_, 2 * a_ + 1, 2 * b_, 2 * b_ + 1], axis=1)
     normal = np.repeat(mesh.edge_normal[mesh.interfaces[:, 0]], n, axis=0)
     frame = np.stack([normal, np.stack([-normal[:, 1], normal[:, 0]], axis=1)], axis=1)

@@ -44,7 +44,7 @@ def solve_fhem_static(system, params, method: str = "auto") -> FHEMSolution:
         jnp.where(free, 0.0, imbalance))
     residual = jnp.linalg.norm(jnp.where(free, imbalance, 0.0)) / jnp.where(scale > 0, scale, 1.0)
     U = u.reshape(-1, 2) * system.a
-    stiff = params.alpha * jnp.array([1.0, 1.0]) * jnp.stack([jnp.ones(()), params.kt_ratio])
+    stiff = params.alpha * jnp.stack([jnp.ones_like(params.kt_ratio), params.kt_ratio])  # (k_n, k_t) a / E
     traction = params.E * stiff * system.jumps(U) / system.a
     reaction = jnp.where(free, 0.0, imbalance).reshape(-1, 2) * force_unit
     return FHEMSolution(U, traction, reaction, residual)
