@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from jaxdem.elements.kelvin import check_elastic_constants
 from jaxdem.errors import InvalidParameterError
 
 
@@ -34,10 +35,9 @@ def lattice_springs(E: float, nu: float, thickness: float = 1.0, plane: str = "s
     Raises :class:`InvalidParameterError` for ``E <= 0``, ``nu`` outside ``(-1, 0.5)`` or
     out of the lattice's reach.
     """
-    if not (np.isfinite(E) and E > 0 and np.isfinite(thickness) and thickness > 0):
-        raise InvalidParameterError(f"E and thickness must be positive and finite, got E={E}, t={thickness}")
-    if not -1.0 < nu < 0.5:
-        raise InvalidParameterError(f"Poisson ratio nu={nu} lies outside (-1, 0.5)")
+    check_elastic_constants(E, nu)
+    if not (np.isfinite(thickness) and thickness > 0):
+        raise InvalidParameterError(f"thickness must be positive and finite, got {thickness}")
     if plane == "stress":
         E2, nu2, limit = E * thickness, nu, 1.0 / 3.0
     elif plane == "strain":

@@ -2,7 +2,7 @@
 
 import numpy as np
 import pytest
-from helpers import compression, lattice_with_platens
+from helpers import lattice_with_platens
 
 import jaxdem as jd
 from jaxdem.errors import (

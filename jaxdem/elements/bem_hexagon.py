@@ -42,12 +42,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 from functools import lru_cache
 
-import jax
 import jax.numpy as jnp
 import numpy as np
 
 from ..errors import InvalidParameterError
-from .kelvin import effective_poisson
+from .kelvin import check_elastic_constants, effective_poisson
 from .segment_integrals import segment_moments
 
 LOG_REFERENCE = 1.25  # rho / a: reference length of ln r in the Kelvin kernel
@@ -149,15 +148,6 @@ def bem_matrices(boundary: PolygonBoundary, nu):
     return bem_from_parts(bem_parts(boundary), nu)
 
 
-def check_elastic_constants(E, nu) -> None:
-    """Named errors for ``E <= 0`` or ``nu`` outside ``(-1, 0.5)`` (concrete values only)."""
-    E_, nu_ = np.asarray(E), np.asarray(nu)
-    if not (np.all(np.isfinite(E_)) and np.all(E_ > 0)):
-        raise InvalidParameterError(f"Young's modulus must be positive and finite, got {E}")
-    if not (np.all(nu_ > -1.0) and np.all(nu_ < 0.5)):
-        raise InvalidParameterError(f"Poisson ratio {nu} lies outside (-1, 0.5)")
-
-
 def bem_stiffness_from_parts(parts, E, nu, a, plane: str = "strain"):
     """Traction stiffness ``K = mu / a * G^-1 (1/2 I + H)`` from :func:`bem_parts` (pure JAX)."""
     G, H = bem_from_parts(parts, effective_poisson(nu, plane))
@@ -167,8 +157,7 @@ def bem_stiffness_from_parts(parts, E, nu, a, plane: str = "strain"):
 
 def bem_stiffness(boundary: PolygonBoundary, E, nu, a, plane: str = "strain"):
     """Traction stiffness of a polygon whose ``boundary`` is given in units of ``a``."""
-    if not any(isinstance(v, jax.core.Tracer) for v in (E, nu)):  # traced values: checked by the caller
-        check_elastic_constants(E, nu)
+    check_elastic_constants(E, nu)
     return bem_stiffness_from_parts(bem_parts(boundary), E, nu, a, plane)
 
 

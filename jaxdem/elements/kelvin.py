@@ -24,7 +24,27 @@ unchanged.
 
 from __future__ import annotations
 
+import jax
 import numpy as np
+
+from ..errors import InvalidParameterError
+
+
+def is_traced(*values) -> bool:
+    """Whether any value is a JAX tracer (inside jit/grad/vmap, where no check can run)."""
+    return any(isinstance(v, jax.core.Tracer) for v in values)
+
+
+def check_elastic_constants(E, nu) -> None:
+    """Named errors for ``E <= 0`` or ``nu`` outside ``(-1, 0.5)``; traced values are
+    skipped (the caller checks them on concrete input)."""
+    if is_traced(E, nu):
+        return
+    E_, nu_ = np.asarray(E), np.asarray(nu)
+    if not (np.all(np.isfinite(E_)) and np.all(E_ > 0)):
+        raise InvalidParameterError(f"Young's modulus must be positive and finite, got {E}")
+    if not (np.all(nu_ > -1.0) and np.all(nu_ < 0.5)):
+        raise InvalidParameterError(f"Poisson ratio {nu} lies outside (-1, 0.5)")
 
 
 def effective_poisson(nu, plane: str):

@@ -31,12 +31,11 @@ elements are interchangeable. It is differentiable in ``E``, ``nu``, ``a`` and
 
 from __future__ import annotations
 
-import jax
 import jax.numpy as jnp
 import numpy as np
 
-from .bem_hexagon import check_elastic_constants, hexagon_boundary
-from .kelvin import effective_poisson
+from .bem_hexagon import hexagon_boundary
+from .kelvin import check_elastic_constants, effective_poisson
 
 def _linear_fields(nodes: np.ndarray) -> np.ndarray:
     """``(12 n, 6)``: translations x, y, rotation, strains xx, yy, xy at the nodes."""
@@ -86,8 +85,7 @@ def vem_stiffness_from_parts(parts, E, nu, a, plane: str = "strain", tau=1.0):
 
 def vem_stiffness(boundary, E, nu, a, plane: str = "strain", tau=1.0):
     """Traction stiffness of the VEM polygon whose ``boundary`` is in units of ``a``."""
-    if not any(isinstance(v, jax.core.Tracer) for v in (E, nu)):
-        check_elastic_constants(E, nu)
+    check_elastic_constants(E, nu)
     return vem_stiffness_from_parts(vem_parts(boundary), E, nu, a, plane, tau)
 
 

@@ -23,13 +23,12 @@ this model yet.
 from __future__ import annotations
 
 import equinox as eqx
-import jax
 import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Bool, Float, Int
 
 from ..elements import ELEMENTS, polygon_boundary
-from ..elements.bem_hexagon import check_elastic_constants
+from ..elements.kelvin import check_elastic_constants, is_traced
 from ..errors import InvalidParameterError
 from ..geometry.honeycomb import PolygonMesh
 from ..solve.sparse import SparsePattern, build_pattern
@@ -174,8 +173,8 @@ def fhem_params(system: FHEMSystem, E, nu, alpha=DEFAULT_ALPHA, kt_ratio=1.0, lo
     ``kt_ratio >= 0`` (:class:`~jaxdem.errors.InvalidParameterError`).
     """
     shape = (system.n_nodes, 2)
-    if not any(isinstance(v, jax.core.Tracer) for v in (E, nu, alpha, kt_ratio)):
-        check_elastic_constants(E, nu)
+    check_elastic_constants(E, nu)
+    if not is_traced(alpha, kt_ratio):
         if not (np.isfinite(alpha) and alpha > 0 and np.isfinite(kt_ratio) and kt_ratio >= 0):
             raise InvalidParameterError(f"penalty alpha must be positive and kt_ratio >= 0, got {alpha}, {kt_ratio}")
 

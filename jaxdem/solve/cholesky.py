@@ -23,7 +23,6 @@ from __future__ import annotations
 from collections import OrderedDict
 
 import jax
-import jax.numpy as jnp
 import numpy as np
 
 try:

@@ -10,13 +10,10 @@ VEM cells keep it symmetric, and ``"auto"`` picks Cholesky.
 from __future__ import annotations
 
 import equinox as eqx
-import jax
 import jax.numpy as jnp
-import numpy as np
 from jaxtyping import Array, Float
 
-from ..errors import SingularAssemblyError
-from .static import RESIDUAL_TOL, constrained_solve
+from .static import RESIDUAL_TOL, checked_run, constrained_solve
 
 
 class FHEMSolution(eqx.Module):
@@ -57,19 +54,8 @@ def solve_fhem(system, params, method: str = "auto") -> FHEMSolution:
     held (a singular factorisation, non-finite values or a residual above
     ``RESIDUAL_TOL``), e.g. a mesh without enough prescribed DOFs.
     """
-    message = (
-        "the FHEM solve failed (relative residual {}): the cells are not held against rigid motion "
-        "(prescribe more DOFs) or the penalty alpha is too large for float64 (keep it <= 1e7)"
-    )
-    try:
-        sol = _solve_fhem_jit(system, params, method)
-    except jax.errors.JaxRuntimeError as err:
-        if "singular" not in str(err):
-            raise
-        raise SingularAssemblyError(message.format("n/a: singular factorisation")) from None
-    residual = float(sol.residual)
-    if not (residual <= RESIDUAL_TOL["float64"] and np.isfinite(np.asarray(sol.displacement)).all()):
-        raise SingularAssemblyError(message.format(f"{residual:.3g}"))
-    return sol
+    cause = ("the cells are not held against rigid motion (prescribe more DOFs) or the penalty alpha "
+             "is too large for float64 (keep it <= 1e7)")
+    return checked_run(lambda: _solve_fhem_jit(system, params, method), RESIDUAL_TOL["float64"], cause)
 
 _solve_fhem_jit = eqx.filter_jit(solve_fhem_static)

@@ -124,23 +124,29 @@ def solve(
 
     check_params(system, params)
     check_supports(system, params)
+    cause = (
+        "the Krylov solver did not converge (raise maxiter or use method='direct')"
+        if (default_method() if method == "auto" else method) == "cg"
+        else "the stiffness matrix is singular or too ill-conditioned (a mechanism the support checks did not catch)"
+    )
+    return checked_run(lambda: _solve_jit(system, params, method, maxiter),
+                       RESIDUAL_TOL[jnp.dtype(system.dtype).name], cause)
+
+
+def checked_run(run, tol: float, cause: str):
+    """Call ``run()`` (a jitted solve returning ``displacement`` and ``residual``) and
+    raise :class:`SingularAssemblyError`, ending with ``cause``, when the sparse LU
+    meets a singular pivot, the displacements are not finite or the residual
+    exceeds ``tol``."""
     try:
-        sol = _solve_jit(system, params, method, maxiter)
+        sol = run()
     except jax.errors.JaxRuntimeError as err:
         if "singular" not in str(err):
             raise
-        raise SingularAssemblyError(
-            "the sparse LU factorisation found the stiffness matrix singular: a mechanism the support "
-            f"checks did not catch ({err})"
-        ) from None
+        raise SingularAssemblyError(f"the sparse LU factorisation found the matrix singular; {cause}") from None
     residual = float(sol.residual)
     finite = bool(np.isfinite(np.asarray(sol.displacement)).all())
-    if not finite or not residual <= RESIDUAL_TOL[jnp.dtype(system.dtype).name]:
-        cause = (
-            "the Krylov solver did not converge (raise maxiter or use method='direct')"
-            if (default_method() if method == "auto" else method) == "cg"
-            else "the stiffness matrix is singular or too ill-conditioned (an unsupported mechanism)"
-        )
+    if not finite or not residual <= tol:
         raise SingularAssemblyError(
             f"the static solve failed: relative residual {residual:.3g}, finite values: {finite}; {cause}"
         )
