@@ -133,18 +133,19 @@ def test_cantilever_against_a_fine_fem_continuum():
     assert bem[0] < -0.9 and bem[1] < -0.9
 
 
-def test_unsupported_or_overstiff_assemblies_are_named():
+def test_mechanisms_between_cells_fail_the_checked_solve():
     from jaxdem.errors import SingularAssemblyError
     from jaxdem.solve.fhem_static import solve_fhem
 
     mesh, system, side, params = _tension_block("vem")
-    assert float(solve_fhem(system, params).residual) < 1e-9
-    for element in ("vem", "bem"):  # nothing prescribed: rigid-body modes (Cholesky NaN, KLU singular pivot)
-        free = fhem_system(mesh, element)
-        with pytest.raises(SingularAssemblyError, match="not held"):
-            solve_fhem(free, fhem_params(free, 1.0, 0.25, load=params.load))
-    with pytest.raises(SingularAssemblyError, match="too large"):  # residual 1e-3 at alpha = 1e12
-        solve_fhem(system, fhem_params(system, 1.0, 0.25, alpha=1e12, load=params.load))
+    assert float(solve_fhem(system, params).residual) < 1e-14  # backward error, measured 1e-16
+    fixed = ~np.asarray(system.free).reshape(-1, 2)
+    # no tangential springs: VEM cells slide along their interfaces (Cholesky fails). BEM
+    # cells do not: their spurious resistance to rotation holds the assembly together.
+    with pytest.raises(SingularAssemblyError, match="mechanism"):
+        solve_fhem(system, fhem_params(system, 1.0, 0.25, kt_ratio=0.0, load=params.load))
+    bem = fhem_system(mesh, "bem", fixed=fixed)
+    assert float(solve_fhem(bem, fhem_params(bem, 1.0, 0.25, kt_ratio=0.0, load=params.load)).residual) < 1e-14
 
 
 def test_cell_stress_of_the_tension_block_and_the_deformed_mesh_plot(tmp_path):

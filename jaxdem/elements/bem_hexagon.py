@@ -47,7 +47,7 @@ import numpy as np
 
 from ..errors import InvalidParameterError
 from .kelvin import check_elastic_constants, effective_poisson
-from .segment_integrals import segment_moments
+from .segment_integrals import domain_moments, segment_moments
 
 LOG_REFERENCE = 1.25  # rho / a: reference length of ln r in the Kelvin kernel
 
@@ -106,14 +106,10 @@ def hexagon_boundary(n: int = 1, orientation: str = "flat") -> PolygonBoundary:
     return polygon_boundary(hexagon_vertices(orientation), n)
 
 
-def bem_parts(boundary: PolygonBoundary) -> dict[str, np.ndarray]:
-    """The material-free parts of ``G`` and ``H`` (each ``(2 s, 2 s)``, NumPy).
-
-    ``G = A (M G_ln - G_rr)``, ``H = B ((1 - 2 nu) H_theta + 2 H_rr - (1 - 2 nu) H_skew)``
-    with ``A, B, M`` of :mod:`jaxdem.elements.kelvin` (``mu = 1``); see
-    :mod:`jaxdem.elements.segment_integrals` for the moments.
-    """
-    m = {k: v[:, :, None, None] for k, v in boundary.moments.items()}
+def kernel_parts(moments, boundary: PolygonBoundary, xp=np) -> dict:
+    """``G`` and ``H`` parts for the sources of ``moments`` (``(p, s)`` arrays of
+    :func:`segment_moments`), each ``(2 p, 2 s)``: rows (source, i), columns (element, k)."""
+    m = {k: v[:, :, None, None] for k, v in moments.items()}
     t, nn = boundary.tangents, boundary.normals
 
     def outer(a, b):
@@ -129,9 +125,28 @@ def bem_parts(boundary: PolygonBoundary) -> dict[str, np.ndarray]:
         "H_rr": tt * m["J_tt"] + (tn + nt) * m["J_tn"] + nnm * m["J_nn"],
         "H_skew": (tn - nt) * m["L"],
     }
-    size = 2 * boundary.nodes.shape[0]
-    # (source, element, i, k) -> rows (source, i), columns (element, k)
-    return {k: v.transpose(0, 2, 1, 3).reshape(size, size) for k, v in parts.items()}
+    p, s = moments["theta"].shape
+    return {k: xp.reshape(xp.transpose(v, (0, 2, 1, 3)), (2 * p, 2 * s)) for k, v in parts.items()}
+
+
+def body_parts(x, boundary: PolygonBoundary, xp=np) -> dict:
+    """``D_ln``, ``D_rr`` ``(2 p, 2)``: ``int_Omega u*_ik(y, x_p)`` for a unit body force ``b_i``."""
+    d_ln, d_rr = domain_moments(x, boundary.nodes, 0.5 * boundary.lengths, boundary.tangents, boundary.normals, xp=xp)
+    p = x.shape[0]
+    return {"D_ln": xp.reshape(xp.einsum("s,ik->ski", d_ln - boundary.area * np.log(LOG_REFERENCE), np.eye(2)),
+                               (2 * p, 2)),
+            "D_rr": xp.reshape(xp.transpose(d_rr, (0, 2, 1)), (2 * p, 2))}
+
+
+def bem_parts(boundary: PolygonBoundary) -> dict[str, np.ndarray]:
+    """The material-free parts of ``G`` and ``H`` (each ``(2 s, 2 s)``) and of the
+    body-force vector (``(2 s, 2)``), NumPy.
+
+    ``G = A (M G_ln - G_rr)``, ``H = B ((1 - 2 nu) H_theta + 2 H_rr - (1 - 2 nu) H_skew)``
+    with ``A, B, M`` of :mod:`jaxdem.elements.kelvin` (``mu = 1``); see
+    :mod:`jaxdem.elements.segment_integrals` for the moments.
+    """
+    return {**kernel_parts(boundary.moments, boundary), **body_parts(boundary.nodes, boundary)}
 
 
 def bem_from_parts(parts, nu):
@@ -153,6 +168,21 @@ def bem_stiffness_from_parts(parts, E, nu, a, plane: str = "strain"):
     G, H = bem_from_parts(parts, effective_poisson(nu, plane))
     mu = E / (2.0 * (1.0 + nu))
     return (mu / a) * jnp.linalg.solve(G, 0.5 * jnp.eye(G.shape[0]) + H)
+
+
+def bem_body_tractions(parts, nu, plane: str = "strain"):
+    """``T`` ``(2 s, 2)``: the body-force tractions ``V = B^-1 b = a T b`` of eq. (4) for a
+    uniform body force ``b`` (force per volume), with ``b`` of eq. (2) from the domain
+    integral of ``u*`` (:func:`~jaxdem.elements.segment_integrals.domain_moments`)."""
+    nu_k = effective_poisson(nu, plane)
+    G, _ = bem_from_parts(parts, nu_k)
+    return jnp.linalg.solve(G, body_from_parts(parts, nu_k))
+
+
+def body_from_parts(parts, nu):
+    """``b`` of eq. (2) per unit body force (``mu = 1``), ``(2 p, 2)``, from :func:`body_parts`."""
+    A = -1.0 / (8.0 * jnp.pi * (1.0 - nu))
+    return A * ((3.0 - 4.0 * nu) * parts["D_ln"] - parts["D_rr"])
 
 
 def bem_stiffness(boundary: PolygonBoundary, E, nu, a, plane: str = "strain"):

@@ -23,6 +23,12 @@ sampled at the nodes. Therefore:
 
 ``tau`` (default 1) is the usual VEM scaling; it does not affect the patch test.
 
+A uniform body force ``b`` loads node ``s`` with ``|Omega| w_s b``. The weights
+are the areas of the triangles (centroid, element ``s``) over ``|Omega|``,
+corrected by least squares so that ``sum w_s = 1`` and ``sum w_s x_s = x_c``: the
+load then has the body force's resultant and moment, and does work
+``|Omega| b . u(x_c)`` on every linear field exactly.
+
 :func:`vem_hexagon_stiffness` returns the traction stiffness (force per length
 per displacement), like :func:`jaxdem.elements.hexagon_stiffness`, so the two
 elements are interchangeable. It is differentiable in ``E``, ``nu``, ``a`` and
@@ -65,12 +71,30 @@ def vem_parts(boundary) -> dict[str, np.ndarray]:
     D_lam = np.array([[1.0, 1.0, 0.0], [1.0, 1.0, 0.0], [0.0, 0.0, 0.0]])
     D_mu = np.diag([2.0, 2.0, 1.0])
     N = _linear_fields(boundary.nodes - boundary.nodes.mean(axis=0))
+    rel = boundary.nodes - boundary.nodes.mean(axis=0)
+    centroid = _centroid(boundary.vertices) - boundary.nodes.mean(axis=0)
+    w0 = 0.5 * boundary.lengths * np.abs(np.sum((boundary.nodes - (centroid + boundary.nodes.mean(axis=0)))
+                                                 * boundary.normals, axis=1)) / boundary.area
+    C = np.concatenate([np.ones((1, rel.shape[0])), rel.T])  # sum w = 1, sum w x = x_c
+    w = w0 + C.T @ np.linalg.solve(C @ C.T, np.concatenate([[1.0], centroid]) - C @ w0)
     return {
+        "body": np.kron(boundary.area * w / boundary.lengths, np.eye(2)).T,
         "Kc_lam": boundary.area * B.T @ D_lam @ B,
         "Kc_mu": boundary.area * B.T @ D_mu @ B,
         "S": np.eye(N.shape[0]) - N @ np.linalg.solve(N.T @ N, N.T),
         "lengths": np.repeat(boundary.lengths, 2),
     }
+
+
+def _centroid(v):
+    w = np.roll(v, -1, axis=0)
+    cross = v[:, 0] * w[:, 1] - w[:, 0] * v[:, 1]
+    return np.sum((v + w) * cross[:, None], axis=0) / (3.0 * np.sum(cross))
+
+
+def vem_body_tractions(parts, nu, plane: str = "strain"):
+    """``T`` ``(2 s, 2)``: nodal tractions ``a T b`` of a uniform body force ``b`` (module docstring)."""
+    return jnp.asarray(parts["body"])
 
 
 def vem_stiffness_from_parts(parts, E, nu, a, plane: str = "strain", tau=1.0):

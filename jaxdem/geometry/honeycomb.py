@@ -1,12 +1,25 @@
-"""Honeycomb meshes of rectangles: regular hexagons of side ``a``, halved along the faces.
+"""Honeycomb meshes: regular hexagons of side ``a`` clipped to a domain (FHEM, paper section 2).
 
 Flat-oriented hexagons (an edge with outward normal ``+x``) sit in rows at
-``y = 1.5 a j`` with centres ``x = sqrt(3) a (i + j / 2)``. A rectangle
-``[0, sqrt(3) a nx] x [0, 1.5 a ny]`` then has its vertical faces through the
-centres of every other row and along cell edges in between. Its horizontal faces
-run through the centres of the first and last rows. Clipping the cells to the
-rectangle therefore leaves only whole hexagons, half hexagons and quarter
-hexagons: no slivers, no area error, straight faces.
+``y = y0 + 1.5 a j`` with centres ``x = x0 + sqrt(3) a (i + (j mod 2) / 2)``, with
+``origin = (x0, y0)``. The domain is a convex polygon (the outline), minus any
+number of circular holes (tunnels, boreholes). Each hexagon is clipped to it:
+
+- **outline**: exact Sutherland-Hodgman clipping by the half-planes of the sides,
+  so straight faces stay straight. :func:`honeycomb_rectangle` aligns the
+  rectangle ``[0, sqrt(3) a nx] x [0, 1.5 a ny]`` with the lattice, so that
+  clipping leaves only whole, half and quarter hexagons: no slivers.
+- **circular holes**: each circle is replaced by the polygon through its
+  crossings with the hexagon edges (a chord in every cut cell), so the cut
+  cells stay convex and neighbours share their crossing points exactly. The
+  geometric error is the area between the arcs and the chords, about
+  ``(L^3 / 12 R)`` per chord of length ``L``; :attr:`PolygonMesh.area_error`
+  reports it.
+
+To avoid slivers, lattice vertices within ``snap * a`` of a side or a circle are
+first moved onto it (every cell moves a shared vertex alike), and clipped
+pieces smaller than ``min_area * a^2`` are dropped (their area counts in the
+area error).
 
 The mesh is a :class:`PolygonMesh`:
 
@@ -17,7 +30,8 @@ The mesh is a :class:`PolygonMesh`:
   outward normal and length;
 - ``interfaces``: pairs of edges shared by two cells, the first one's normal
   pointing into the second;
-- ``external``: edges on the rectangle's faces, with ``face`` naming which.
+- ``external``: edges on the domain's boundary, with ``face`` naming the side
+  of the outline (``face_names``) or the hole (``"hole0"``, ``"hole1"``, ...).
 """
 
 from __future__ import annotations
@@ -27,6 +41,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import InvalidGeometryError
+
+_TOL = 1e-9  # geometric tolerance in units of a
 
 
 @dataclass(frozen=True)
@@ -43,9 +59,10 @@ class PolygonMesh:
     cell_first_edge: np.ndarray  # (n_cells + 1,) edges of cell c are first[c]:first[c+1]
     interfaces: np.ndarray  # (n_interfaces, 2) edge indices
     external: np.ndarray  # (n_external,) edge indices
-    face: np.ndarray  # (n_external,) 'left' | 'right' | 'bottom' | 'top'
-    width: float
+    face: np.ndarray  # (n_external,) side or hole name
+    width: float  # bounding box of the cells, user units
     height: float
+    exact_area: float  # area of the domain (outline minus holes), user units
 
     @property
     def n_cells(self) -> int:
@@ -55,68 +72,198 @@ class PolygonMesh:
     def area(self) -> float:
         return float(sum(_area(c) for c in self.cells)) * self.a**2
 
+    @property
+    def area_error(self) -> float:
+        """Relative area error of the cells against the exact domain."""
+        return (self.area - self.exact_area) / self.exact_area
+
 
 def _area(v):
     w = np.roll(v, -1, axis=0)
     return 0.5 * float(np.sum(v[:, 0] * w[:, 1] - w[:, 0] * v[:, 1]))
 
 
-def _clip(poly, axis, level, keep_below):
-    """Sutherland-Hodgman clip of a convex polygon by ``x_axis <= level`` (or ``>=``)."""
+def _clip(poly, phi, crossing):
+    """Sutherland-Hodgman: keep the part of ``poly`` where ``phi <= 0``.
+
+    ``phi`` is evaluated at the vertices (points with ``|phi| <= tol`` count as on
+    the boundary); ``crossing(p, q)`` returns the boundary point on segment ``pq``.
+    """
     out = []
-    sign = 1.0 if keep_below else -1.0
+    values = phi(poly)
+    values = np.where(np.abs(values) <= _TOL, 0.0, values)
     for k in range(len(poly)):
         p, q = poly[k], poly[(k + 1) % len(poly)]
-        dp, dq = sign * (level - p[axis]), sign * (level - q[axis])
-        if dp >= 0:
+        dp, dq = values[k], values[(k + 1) % len(poly)]
+        if dp <= 0:
             out.append(p)
         if dp * dq < 0:
-            out.append(p + (q - p) * (dp / (dp - dq)))
-    return np.array(out)
+            # the same point whichever cell clips the shared edge: order the ends
+            a_, b_ = (p, q) if tuple(p) < tuple(q) else (q, p)
+            out.append(crossing(a_, b_))
+    return np.array(out).reshape(-1, 2)
 
 
-def honeycomb_rectangle(nx: int, ny: int, a: float = 1.0) -> PolygonMesh:
-    """The rectangle ``[0, sqrt(3) a nx] x [0, 1.5 a ny]`` covered by hexagons of side ``a``.
+def _half_plane(p0, normal):
+    """``phi`` and ``crossing`` of the half-plane ``(x - p0) . normal <= 0``."""
+    def phi(x):
+        return (x - p0) @ normal
 
-    **Arguments:** `nx` cells per row (``>= 1``), `ny` row spacings (``>= 1``), `a`.
+    def crossing(p, q):
+        dp, dq = phi(p), phi(q)
+        return p + (q - p) * (dp / (dp - dq))
 
-    **Returns:** a :class:`PolygonMesh` (module docstring).
+    return phi, crossing
+
+
+def _outside_circle(centre, radius):
+    """``phi`` and ``crossing`` of the outside of a circle (the hole is removed)."""
+    def phi(x):
+        return radius - np.linalg.norm(x - centre, axis=-1)
+
+    def crossing(p, q):
+        d, f = q - p, p - centre
+        A, B, C = d @ d, 2.0 * f @ d, f @ f - radius**2
+        s = np.sqrt(max(B * B - 4.0 * A * C, 0.0))
+        roots = [(-B - s) / (2 * A), (-B + s) / (2 * A)]
+        t = min(roots, key=lambda r: abs(r - 0.5) if 0.0 <= r <= 1.0 else np.inf)
+        return p + t * d
+
+    return phi, crossing
+
+
+def _check_outline(outline):
+    outline = np.asarray(outline, dtype=np.float64)
+    if outline.ndim != 2 or outline.shape[1] != 2 or len(outline) < 3 or not np.all(np.isfinite(outline)):
+        raise InvalidGeometryError("outline must be a (k >= 3, 2) array of finite vertices")
+    e = np.roll(outline, -1, axis=0) - outline
+    cross = e[:, 0] * np.roll(e, -1, axis=0)[:, 1] - e[:, 1] * np.roll(e, -1, axis=0)[:, 0]
+    if np.any(cross <= 0):
+        raise InvalidGeometryError(
+            "outline must be a convex polygon with counter-clockwise vertices; cover a non-convex "
+            "domain by convex outlines or by holes")
+    return outline
+
+
+def _snap(vertices, sides, holes, tol):
+    """Move vertices within ``tol`` of an outline side or a hole circle onto it."""
+    v = vertices.copy()
+    for p0, p1, normal in sides:
+        d = (v - p0) @ normal
+        along = (v - p0) @ (p1 - p0) / ((p1 - p0) @ (p1 - p0))
+        near = (np.abs(d) < tol) & (along >= 0.0) & (along <= 1.0)
+        v[near] -= d[near, None] * normal
+    for centre, radius in holes:
+        r = np.linalg.norm(v - centre, axis=1)
+        near = np.abs(r - radius) < tol
+        v[near] = centre + (v[near] - centre) * (radius / r[near])[:, None]
+    return v
+
+
+def _disk_in_outline_area(outline, centre, radius, samples=4096):
+    angles = np.linspace(0.0, 2 * np.pi, samples, endpoint=False)
+    circle = centre + radius * np.stack([np.cos(angles), np.sin(angles)], axis=1)
+    for k in range(len(outline)):
+        p0, p1 = outline[k], outline[(k + 1) % len(outline)]
+        t = (p1 - p0) / np.linalg.norm(p1 - p0)
+        circle = _clip(circle, *_half_plane(p0, np.array([t[1], -t[0]])))
+        if len(circle) < 3:
+            return 0.0
+    # the polygon inscribed with ``samples`` vertices: correct its area to the disk's
+    return _area(circle) * (np.pi / (0.5 * samples * np.sin(2 * np.pi / samples)))
+
+
+def honeycomb_mesh(outline, a: float, holes=(), origin=(0.0, 0.0), face_names=None,
+                   snap: float = 0.05, min_area: float = 1e-3) -> PolygonMesh:
+    """Cover ``outline`` minus circular ``holes`` by hexagons of side ``a`` (module docstring).
+
+    **Arguments:**
+
+    - `outline`: ``(k, 2)`` vertices of a convex polygon, counter-clockwise, user units.
+    - `a`: hexagon side.
+    - `holes`: ``(cx, cy, radius)`` triples; a hole may cross the outline
+      (a quarter plate with the hole centred at a corner).
+    - `origin`: a hexagon centre of the lattice.
+    - `face_names`: one name per side (side ``k`` runs from vertex ``k`` to ``k + 1``);
+      default ``"side0"``, ``"side1"``, ...
+    - `snap`, `min_area`: sliver control, in units of ``a`` and ``a^2``.
+
+    **Returns:** a :class:`PolygonMesh`. Raises
+    :class:`~jaxdem.errors.InvalidGeometryError` for a non-convex outline, a
+    hole smaller than about one cell, or an empty mesh.
     """
-    if nx < 1 or ny < 1 or not a > 0:
-        raise InvalidGeometryError(f"honeycomb needs nx, ny >= 1 and a > 0, got {nx}, {ny}, {a}")
-    width, height = np.sqrt(3.0) * nx, 1.5 * ny  # in units of a
+    if not a > 0:
+        raise InvalidGeometryError(f"hexagon side a must be positive, got {a}")
+    outline = _check_outline(outline) / a
+    names = [f"side{k}" for k in range(len(outline))] if face_names is None else list(face_names)
+    if len(names) != len(outline):
+        raise InvalidGeometryError(f"face_names needs {len(outline)} names, got {len(names)}")
+    circles = []
+    for hole in holes:
+        cx, cy, radius = (float(v) for v in hole)
+        if not radius >= a:
+            raise InvalidGeometryError(f"hole radius {radius} is below the hexagon side {a}: refine the mesh")
+        circles.append((np.array([cx, cy]) / a, radius / a))
+    ends = np.roll(outline, -1, axis=0)
+    tangents = (ends - outline) / np.linalg.norm(ends - outline, axis=1)[:, None]
+    sides = [(outline[k], ends[k], np.array([tangents[k, 1], -tangents[k, 0]])) for k in range(len(outline))]
+
+    origin = np.asarray(origin, dtype=np.float64) / a
+    lo, hi = outline.min(axis=0), outline.max(axis=0)
+    j_range = range(int(np.floor((lo[1] - origin[1]) / 1.5)) - 1, int(np.ceil((hi[1] - origin[1]) / 1.5)) + 2)
+    i_range = range(int(np.floor((lo[0] - origin[0]) / np.sqrt(3.0))) - 2,
+                    int(np.ceil((hi[0] - origin[0]) / np.sqrt(3.0))) + 2)
     angles = -np.pi / 6.0 + np.arange(6) * np.pi / 3.0
     hexagon = np.stack([np.cos(angles), np.sin(angles)], axis=1)
-    tol = 1e-9
     cells, centres = [], []
-    for j in range(ny + 1):
-        for i in range(-1, nx + 2):
-            c = np.array([np.sqrt(3.0) * (i + 0.5 * (j % 2)), 1.5 * j])
-            poly = hexagon + c
-            for axis, level, below in ((0, 0.0, False), (0, width, True), (1, 0.0, False), (1, height, True)):
-                if len(poly):
-                    poly = _clip(poly, axis, level, below)
+    for j in j_range:
+        for i in i_range:
+            c = origin + np.array([np.sqrt(3.0) * (i + 0.5 * (j % 2)), 1.5 * j])
+            poly = _snap(hexagon + c, sides, circles, snap)
+            for p0, _, normal in sides:
+                poly = _clip(poly, *_half_plane(p0, normal))
+                if len(poly) < 3:
+                    break
+            for centre, radius in circles:
+                if len(poly) < 3:
+                    break
+                phi, crossing = _outside_circle(centre, radius)
+                values = np.where(np.abs(phi(poly)) <= _TOL, 0.0, phi(poly))
+                changes = np.sum(values * np.roll(values, -1) < 0)
+                inside_cell = all(((centre - poly[k]) @ np.array([poly[(k + 1) % len(poly)][1] - poly[k][1],
+                                                                   poly[k][0] - poly[(k + 1) % len(poly)][0]])) <= 0
+                                  for k in range(len(poly)))
+                if changes > 2 or (inside_cell and np.all(values < 0)):
+                    raise InvalidGeometryError("a hole crosses one cell more than once: make a smaller than the radius")
+                poly = _clip(poly, phi, crossing)
             if len(poly) < 3:
                 continue
-            keep = np.linalg.norm(poly - np.roll(poly, 1, axis=0), axis=1) > tol  # drop repeated vertices
+            keep = np.linalg.norm(poly - np.roll(poly, 1, axis=0), axis=1) > _TOL  # drop repeated vertices
             poly = poly[keep]
-            if len(poly) >= 3 and _area(poly) > tol:
+            if len(poly) >= 3 and _area(poly) > min_area:
                 cells.append(poly - c)
                 centres.append(c)
-    mids, normals, lengths, owner, first = [], [], [], [], [0]
+    if not cells:
+        raise InvalidGeometryError("the honeycomb mesh is empty: the domain is smaller than one cell")
+    return _mesh_from_cells(a, cells, centres, sides, names, circles, outline)
+
+
+def _mesh_from_cells(a, cells, centres, sides, names, circles, outline):
+    mids, normals, lengths, owner, first, ends = [], [], [], [], [0], []
     for k, (poly, c) in enumerate(zip(cells, centres)):
         q = np.roll(poly, -1, axis=0)
         t = q - poly
         length = np.linalg.norm(t, axis=1)
         mids.append(0.5 * (poly + q) + c)
+        ends.append(np.stack([poly + c, q + c], axis=1))
         normals.append(np.stack([t[:, 1], -t[:, 0]], axis=1) / length[:, None])
         lengths.append(length)
         owner.append(np.full(len(poly), k))
         first.append(first[-1] + len(poly))
     mids, normals, lengths = np.concatenate(mids), np.concatenate(normals), np.concatenate(lengths)
-    keys = {}
-    pairs = []
-    for e, m in enumerate(np.round(mids / tol).astype(np.int64)):
+    ends = np.concatenate(ends)
+    keys, pairs = {}, []
+    for e, m in enumerate(np.round(mids / _TOL).astype(np.int64)):
         key = (int(m[0]), int(m[1]))
         if key in keys:
             pairs.append((keys.pop(key), e))
@@ -124,15 +271,38 @@ def honeycomb_rectangle(nx: int, ny: int, a: float = 1.0) -> PolygonMesh:
             keys[key] = e
     external = np.array(sorted(keys.values()), dtype=np.int64)
     face = np.full(external.size, "", dtype=object)
-    em = mids[external]
-    for name, hit in (("left", np.abs(em[:, 0]) < tol), ("right", np.abs(em[:, 0] - width) < tol),
-                      ("bottom", np.abs(em[:, 1]) < tol), ("top", np.abs(em[:, 1] - height) < tol)):
-        face[hit] = name
+    for (p0, _, normal), name in zip(sides, names):
+        on = np.all(np.abs((ends[external] - p0) @ normal) < 1e-7, axis=1)
+        face[on & (face == "")] = name
+    for h, (centre, radius) in enumerate(circles):
+        on = np.all(np.abs(np.linalg.norm(ends[external] - centre, axis=-1) - radius) < 1e-7, axis=1)
+        face[on & (face == "")] = f"hole{h}"
     if np.any(face == ""):
-        raise InvalidGeometryError("honeycomb: an unmatched edge lies inside the rectangle")
+        raise InvalidGeometryError("honeycomb: an unmatched edge lies inside the domain (a dropped sliver); "
+                                   "lower min_area")
+    all_vertices = np.concatenate([p + c for p, c in zip(cells, centres)])
+    exact = abs(_area(outline)) - sum(_disk_in_outline_area(outline, c, r) for c, r in circles)
+    extent = all_vertices.max(axis=0) - all_vertices.min(axis=0)
     return PolygonMesh(
         a=float(a), centres=np.array(centres) * a, cells=tuple(cells), edge_cell=np.concatenate(owner),
         edge_mid=mids * a, edge_normal=normals, edge_length=lengths * a, cell_first_edge=np.array(first),
         interfaces=np.array(pairs, dtype=np.int64).reshape(-1, 2), external=external, face=face.astype(str),
-        width=width * a, height=height * a,
+        width=float(extent[0]) * a, height=float(extent[1]) * a, exact_area=float(exact) * a**2,
     )
+
+
+def honeycomb_rectangle(nx: int, ny: int, a: float = 1.0, holes=()) -> PolygonMesh:
+    """The rectangle ``[0, sqrt(3) a nx] x [0, 1.5 a ny]`` covered by hexagons of side ``a``.
+
+    **Arguments:** `nx` cells per row (``>= 1``), `ny` row spacings (``>= 1``), `a`,
+    optional circular `holes` as in :func:`honeycomb_mesh`.
+
+    **Returns:** a :class:`PolygonMesh` (module docstring) whose faces are named
+    ``"bottom"``, ``"right"``, ``"top"``, ``"left"``. Without holes it has no
+    area error.
+    """
+    if nx < 1 or ny < 1 or not a > 0:
+        raise InvalidGeometryError(f"honeycomb needs nx, ny >= 1 and a > 0, got {nx}, {ny}, {a}")
+    w, h = np.sqrt(3.0) * nx * a, 1.5 * ny * a
+    outline = np.array([[0.0, 0.0], [w, 0.0], [w, h], [0.0, h]])
+    return honeycomb_mesh(outline, a, holes, face_names=("bottom", "right", "top", "left"))

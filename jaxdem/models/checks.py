@@ -1,4 +1,4 @@
-"""Host-side checks that turn bad SPFC input into named errors before a solve.
+"""Host-side checks that turn bad SPFC and FHEM input into named errors before a solve.
 
 - :func:`check_params`: stiffnesses finite and non-negative, loads, prescribed
   values, eigenforces and gravity finite (:class:`InvalidParameterError`).
@@ -14,7 +14,10 @@
      (the null space of their 3x3 energy matrix) is tested against its
      prescribed DOFs.
 
-Both are sufficient conditions for a singular stiffness; whatever they miss is
+- :func:`check_fhem_supports`: the same cluster test for FHEM cells joined by
+  interface springs (every elastic cell has exactly the three rigid modes).
+
+All are sufficient conditions for a singular stiffness; whatever they miss is
 caught after the solve by the residual check of :func:`jaxdem.solve.solve`.
 Run on concrete arrays only (they are not traced).
 """
@@ -25,7 +28,7 @@ import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
-from ..errors import InvalidParameterError, RigidBodyModeError
+from ..errors import FloatingBodyError, InvalidParameterError, RigidBodyModeError
 
 ZERO_ENERGY = 1e-12  # relative energy below which a mode counts as free
 
@@ -131,3 +134,34 @@ def _rigid_modes(centre, members, dpb):
         modes[2, members, 2] = 1.0
     modes[2] /= max(np.abs(modes[2]).max(), 1e-300)
     return ("translation x", "translation y", "rotation"), modes.reshape(3, -1)
+
+
+def check_fhem_supports(system) -> None:
+    """Raise :class:`RigidBodyModeError` when a cluster of FHEM cells connected by
+    interface springs is not held against its three rigid motions by prescribed
+    DOFs, and :class:`FloatingBodyError` when it has no prescribed DOF at all."""
+    n_cells = int(sum(c.shape[0] for c in system.group_cells))
+    node_cell = np.zeros(system.n_nodes, dtype=np.int64)
+    for dofs, cells in zip(system.group_dofs, system.group_cells):
+        node_cell[np.asarray(dofs)[:, 0::2] // 2] = np.asarray(cells)[:, None]
+    springs = np.asarray(system.spring_dofs)[:, [0, 2]] // 2
+    graph = coo_matrix((np.ones(len(springs)), (node_cell[springs[:, 0]], node_cell[springs[:, 1]])),
+                       shape=(n_cells, n_cells))
+    _, label = connected_components(graph, directed=False)
+    held = ~np.asarray(system.free).reshape(-1, 2)
+    xy = np.asarray(system.node_xy)
+    for cluster in np.unique(label):
+        cells = np.flatnonzero(label == cluster)
+        nodes = np.flatnonzero(label[node_cell] == cluster)
+        where = np.argwhere(held[nodes])
+        if not where.size:
+            raise FloatingBodyError(f"{cells.size} FHEM cells are joined to no prescribed DOF: cells {_listing(cells)}")
+        rel = xy[nodes] - xy[nodes].mean(axis=0)
+        modes = np.stack([np.tile([1.0, 0.0], (nodes.size, 1)), np.tile([0.0, 1.0], (nodes.size, 1)),
+                          np.stack([-rel[:, 1], rel[:, 0]], axis=1)])  # (3, nodes, 2)
+        restraint = modes[:, where[:, 0], where[:, 1]].T
+        rank = np.linalg.matrix_rank(restraint / np.abs(restraint).max(axis=0).clip(1e-300), tol=1e-9)
+        if rank < 3:
+            raise RigidBodyModeError(
+                f"a cluster of {cells.size} FHEM cells keeps {3 - rank} unconstrained rigid-body mode(s): "
+                f"its prescribed DOFs do not stop every translation and the rotation; cells {_listing(cells)}")

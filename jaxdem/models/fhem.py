@@ -16,8 +16,19 @@ and the nodal force is ``L p`` (equal and opposite on the second cell).
 Equilibrium: ``sum_cells L a K u + springs = f_ext + reactions``. With BEM cells
 the matrix is non-symmetric (KLU); with VEM cells it is symmetric (Cholesky).
 The solve runs in units of ``a`` and ``E``, so the answer does not depend on the
-unit system. Gravity (eq. 4's ``V``) and Eshelby forces (eq. 5) are not part of
-this model yet.
+unit system.
+
+Optional loads, absent from the computation when not given:
+
+- ``body_force`` ``b`` (force per volume, e.g. ``(0, -rho g)``): eq. (4)'s
+  ``V``, nodal forces ``L a V`` from the element's body-force tractions;
+- ``eigenstrain`` ``eps*`` per cell (swelling, gas pressure, prestress): the
+  Eshelby forces of eq. (5), ``p^mu = sigma* n`` with ``sigma* = D eps*`` on every
+  edge of the cell. Across an interface inside a uniform zone they cancel
+  (``p^mu+ + p^mu- = 0``), so only the zone's boundary is loaded, as in the
+  paper; a VEM cell with ``eps*`` alone strains by exactly ``eps*`` unstressed.
+  The stress of a cell is then ``D eps(u) - sigma*``. Plane strain keeps
+  ``eps*_zz = 0``.
 """
 
 from __future__ import annotations
@@ -28,20 +39,26 @@ import numpy as np
 from jaxtyping import Array, Bool, Float, Int
 
 from ..elements import ELEMENTS, polygon_boundary
-from ..elements.kelvin import check_elastic_constants, is_traced
+from ..elements.kelvin import check_elastic_constants, effective_poisson, is_traced
 from ..errors import InvalidParameterError
 from ..geometry.honeycomb import PolygonMesh
 from ..solve.sparse import SparsePattern, build_pattern
 
-# penalty k_n a / E. Measured on a VEM block in float64: stiffness error -0.56 / alpha
-# down to 5.6e-7 at 1e6; beyond ~1e7 round-off takes over (residual ~ alpha * 1e-15).
-DEFAULT_ALPHA = 1e6
+# Penalty alpha = k_n a / E, per dtype, from the penalty study (8 x 8 VEM block in tension,
+# tests/test_fhem_domains.py). The interface compliance costs -0.56 / alpha of stiffness;
+# round-off grows like alpha * eps. float64: error 5.9e-6 at 1e5, 5.9e-7 at 1e6, 5e-7 at
+# 1e9, 8e-5 at 1e10. float32: -5.7e-3 at 1e2, -1.4e-3 at 1e3, +8.5e-3 at 1e4, and from 1e5
+# on the answer is wrong (-83 % at 1e6) or the factorisation fails, while the backward
+# error stays at 5e-8: a too-large penalty is caught only by this bound.
+DEFAULT_ALPHA = {"float64": 1e6, "float32": 1e3}
+MAX_ALPHA = {"float64": 1e9, "float32": 1e3}
 
 
 class FHEMParams(eqx.Module):
     """Differentiable inputs (user units): ``E``, ``nu``, penalty ``alpha = k_n a / E``,
     ``kt_ratio = k_t / k_n``, nodal ``load`` and ``prescribed`` values ``(n_nodes, 2)``,
-    VEM stabilisation ``tau``."""
+    VEM stabilisation ``tau``; optional ``body_force`` ``(2,)`` and per-cell
+    ``eigenstrain`` ``(n_cells, 3)`` as ``(eps_xx, eps_yy, eps_xy)``."""
 
     E: Float[Array, ""]
     nu: Float[Array, ""]
@@ -50,6 +67,8 @@ class FHEMParams(eqx.Module):
     load: Float[Array, "nodes 2"]
     prescribed: Float[Array, "nodes 2"]
     tau: Float[Array, ""]
+    body_force: Float[Array, "2"] | None = None
+    eigenstrain: Float[Array, "cells 3"] | None = None
 
 
 class FHEMSystem(eqx.Module):
@@ -62,16 +81,22 @@ class FHEMSystem(eqx.Module):
     spring_frame: Float[Array, "ni 2 2"]  # rows n, t of the first cell's edge
     spring_length: Float[Array, " ni"]  # units of a
     node_length: Float[Array, " nodes"]  # units of a
+    node_xy: Float[Array, "nodes 2"]  # user units
     free: Bool[Array, " ndof"]
     pattern: SparsePattern
     a: float = eqx.field(static=True)
     element: str = eqx.field(static=True)
     plane: str = eqx.field(static=True)
     per_edge: int = eqx.field(static=True, default=1)
+    dtype: str = eqx.field(static=True, default="float64")
 
     @property
     def n_nodes(self) -> int:
         return int(self.node_length.shape[0])
+
+    @property
+    def n_cells(self) -> int:
+        return int(sum(c.shape[0] for c in self.group_cells))
 
     def cell_blocks(self, params: FHEMParams):
         """Nodal-force stiffness of every cell shape, in units of ``E`` (``a = 1``)."""
@@ -82,6 +107,35 @@ class FHEMSystem(eqx.Module):
             K = stiffness(parts, 1.0, params.nu, 1.0, self.plane, **kwargs)
             blocks.append(jnp.broadcast_to(parts["dof_lengths"][:, None] * K, (dofs.shape[0],) + K.shape))
         return blocks
+
+    def nodal_loads(self, params: FHEMParams):
+        """External nodal forces in units of ``E a``, ``(2 n_nodes,)``: point loads, then the
+        body force and the Eshelby forces when the parameters carry them."""
+        f = (params.load / (params.E * self.a)).reshape(-1)
+        if params.body_force is None and params.eigenstrain is None:
+            return f
+        body = ELEMENTS[self.element][2]
+        for parts, dofs, cells in zip(self.parts, self.group_dofs, self.group_cells):
+            lengths = parts["dof_lengths"]  # per DOF, units of a
+            if params.body_force is not None:
+                T = body(parts, params.nu, self.plane)
+                f = f.at[dofs].add(jnp.broadcast_to(lengths * (T @ params.body_force) * self.a / params.E, dofs.shape))
+            if params.eigenstrain is not None:
+                sigma = self.eigenstress(params)[cells] / params.E  # (cells, 2, 2)
+                normals = parts["normals"]
+                t = jnp.einsum("cik,sk->csi", sigma, normals).reshape(dofs.shape)
+                f = f.at[dofs].add(lengths * t)
+        return f
+
+    def eigenstress(self, params: FHEMParams):
+        """``sigma* = D eps*`` per cell, ``(n_cells, 2, 2)`` (user units)."""
+        nu_k = effective_poisson(params.nu, self.plane)
+        mu = params.E / (2.0 * (1.0 + params.nu))
+        lam = 2.0 * mu * nu_k / (1.0 - 2.0 * nu_k)
+        e = params.eigenstrain
+        tr = e[:, 0] + e[:, 1]
+        sxx, syy, sxy = lam * tr + 2 * mu * e[:, 0], lam * tr + 2 * mu * e[:, 1], 2 * mu * e[:, 2]
+        return jnp.stack([jnp.stack([sxx, sxy], -1), jnp.stack([sxy, syy], -1)], -2)
 
     def spring_blocks(self, params: FHEMParams):
         """``[[S, -S], [-S, S]]`` with ``S = L alpha (n n^T + kt_ratio t t^T)`` (units of ``E``)."""
@@ -107,6 +161,9 @@ class FHEMSystem(eqx.Module):
             m = jnp.einsum("sa,csb->cab", x, f) / parts["area"]
             sigma = 0.5 * (m + jnp.swapaxes(m, 1, 2)) * params.E
             out = out.at[cells].set(jnp.stack([sigma[:, 0, 0], sigma[:, 1, 1], sigma[:, 0, 1]], axis=1))
+        if params.eigenstrain is not None:
+            s = self.eigenstress(params)
+            out = out - jnp.stack([s[:, 0, 0], s[:, 1, 1], s[:, 0, 1]], axis=1)
         return out
 
     def jumps(self, U):
@@ -120,7 +177,16 @@ def edge_nodes(edges, n: int = 1) -> np.ndarray:
     return (np.asarray(edges)[:, None] * n + np.arange(n)).ravel()
 
 
-def fhem_system(mesh: PolygonMesh, element: str = "bem", plane: str = "strain", fixed=None, n: int = 1) -> FHEMSystem:
+def _node_positions(mesh: PolygonMesh, cell: int, n: int) -> np.ndarray:
+    """Midpoints of the ``n`` boundary elements of every edge of ``cell``, user units."""
+    v = mesh.cells[cell] * mesh.a + mesh.centres[cell]
+    w = np.roll(v, -1, axis=0)
+    frac = (np.arange(n) + 0.5) / n
+    return (v[:, None] + frac[None, :, None] * (w - v)[:, None]).reshape(-1, 2)
+
+
+def fhem_system(mesh: PolygonMesh, element: str = "bem", plane: str = "strain", fixed=None, n: int = 1,
+                dtype: str = "float64") -> FHEMSystem:
     """Build the FHEM system of ``mesh`` with cells of kind ``element``.
 
     **Arguments:**
@@ -131,7 +197,13 @@ def fhem_system(mesh: PolygonMesh, element: str = "bem", plane: str = "strain", 
     - `fixed`: ``(n_nodes, 2)`` mask of prescribed nodal DOFs (default none).
     - `n`: boundary elements per cell edge; node ``n * edge + k`` is the ``k``-th
       along the edge, counter-clockwise in its cell (:func:`edge_nodes`).
+    - `dtype`: ``"float64"`` or ``"float32"`` (VEM only: the non-symmetric KLU
+      solve of BEM cells is float64).
     """
+    if dtype not in MAX_ALPHA:
+        raise ValueError(f"dtype must be one of {sorted(MAX_ALPHA)}, got {dtype!r}")
+    if dtype == "float32" and element == "bem":
+        raise ValueError("BEM cells need float64 (their non-symmetric solve has no float32 backend)")
     if element not in ELEMENTS:
         raise ValueError(f"unknown element {element!r}; use one of {sorted(ELEMENTS)}")
     n_nodes = mesh.edge_cell.size * n
@@ -143,8 +215,8 @@ def fhem_system(mesh: PolygonMesh, element: str = "bem", plane: str = "strain", 
     for cells in shapes.values():
         boundary = polygon_boundary(mesh.cells[cells[0]], n)
         part = dict(ELEMENTS[element][0](boundary), dof_lengths=np.repeat(boundary.lengths, 2),
-                    nodes=boundary.nodes, area=np.asarray(boundary.area))
-        parts.append({k: jnp.asarray(v) for k, v in part.items()})
+                    nodes=boundary.nodes, area=np.asarray(boundary.area), normals=boundary.normals)
+        parts.append({k: jnp.asarray(v, dtype=dtype) for k, v in part.items()})
         edges = np.stack([np.arange(mesh.cell_first_edge[c], mesh.cell_first_edge[c + 1]) for c in cells])
         nodes = edge_nodes(edges.ravel(), n).reshape(len(cells), -1)
         group_dofs.append(np.stack([2 * nodes, 2 * nodes + 1], axis=-1).reshape(len(cells), -1))
@@ -155,34 +227,54 @@ def fhem_system(mesh: PolygonMesh, element: str = "bem", plane: str = "strain", 
     normal = np.repeat(mesh.edge_normal[mesh.interfaces[:, 0]], n, axis=0)
     frame = np.stack([normal, np.stack([-normal[:, 1], normal[:, 0]], axis=1)], axis=1)
     node_length = np.repeat(mesh.edge_length / (n * mesh.a), n)
+    node_xy = np.concatenate([_node_positions(mesh, c, n) for c in range(mesh.n_cells)])
     fixed = np.zeros((n_nodes, 2), dtype=bool) if fixed is None else np.asarray(fixed, dtype=bool)
     return FHEMSystem(
         parts=tuple(parts), group_dofs=tuple(jnp.asarray(d, dtype=jnp.int32) for d in group_dofs),
         group_cells=tuple(jnp.asarray(c, dtype=jnp.int32) for c in shapes.values()),
-        spring_dofs=jnp.asarray(spring_dofs, dtype=jnp.int32), spring_frame=jnp.asarray(frame),
-        spring_length=jnp.asarray(node_length[a_]), node_length=jnp.asarray(node_length),
+        spring_dofs=jnp.asarray(spring_dofs, dtype=jnp.int32), spring_frame=jnp.asarray(frame, dtype=dtype),
+        spring_length=jnp.asarray(node_length[a_], dtype=dtype), node_length=jnp.asarray(node_length, dtype=dtype),
+        node_xy=jnp.asarray(node_xy, dtype=dtype),
         free=jnp.asarray(~fixed.reshape(-1)), pattern=build_pattern(list(group_dofs) + [spring_dofs], 2 * n_nodes),
-        a=mesh.a, element=element, plane=plane, per_edge=int(n),
+        a=mesh.a, element=element, plane=plane, per_edge=int(n), dtype=dtype,
     )
 
 
-def fhem_params(system: FHEMSystem, E, nu, alpha=DEFAULT_ALPHA, kt_ratio=1.0, load=None, prescribed=None, tau=1.0):
-    """:class:`FHEMParams` with defaults (zero loads and prescribed values).
+def fhem_params(system: FHEMSystem, E, nu, alpha=None, kt_ratio=1.0, load=None, prescribed=None, tau=1.0,
+                body_force=None, eigenstrain=None):
+    """:class:`FHEMParams` in the system's dtype, with defaults (zero loads and
+    prescribed values, no body force, no eigenstrain).
 
-    Concrete inputs are checked: ``E > 0``, ``-1 < nu < 0.5``, ``alpha > 0`` and
-    ``kt_ratio >= 0`` (:class:`~jaxdem.errors.InvalidParameterError`).
+    The penalty defaults to ``DEFAULT_ALPHA[dtype]``. Concrete inputs are checked
+    (:class:`~jaxdem.errors.InvalidParameterError`): ``E > 0``, ``-1 < nu < 0.5``,
+    ``0 < alpha <= MAX_ALPHA[dtype]`` (beyond it round-off swamps the answer),
+    ``kt_ratio >= 0`` and finite loads.
     """
     shape = (system.n_nodes, 2)
+    alpha = DEFAULT_ALPHA[system.dtype] if alpha is None else alpha
     check_elastic_constants(E, nu)
     if not is_traced(alpha, kt_ratio):
         if not (np.isfinite(alpha) and alpha > 0 and np.isfinite(kt_ratio) and kt_ratio >= 0):
             raise InvalidParameterError(f"penalty alpha must be positive and kt_ratio >= 0, got {alpha}, {kt_ratio}")
+        if alpha > MAX_ALPHA[system.dtype]:
+            raise InvalidParameterError(
+                f"penalty alpha = {alpha:g} is too large for {system.dtype}: round-off would swamp the answer; "
+                f"keep it <= {MAX_ALPHA[system.dtype]:g} (default {DEFAULT_ALPHA[system.dtype]:g})")
+    dtype = jnp.dtype(system.dtype)
 
-    def arr(v, default):
-        return jnp.zeros(shape) if v is None else jnp.asarray(v, dtype=jnp.float64).reshape(default)
+    def arr(v, default_shape):
+        if v is None:
+            return None
+        if not is_traced(v) and not np.all(np.isfinite(np.asarray(v))):
+            raise InvalidParameterError("FHEM loads, prescribed values, body force and eigenstrain must be finite")
+        return jnp.asarray(v, dtype=dtype).reshape(default_shape)
+
+    def scalar(v):
+        return jnp.asarray(v, dtype=dtype)
 
     return FHEMParams(
-        E=jnp.asarray(E, dtype=jnp.float64), nu=jnp.asarray(nu, dtype=jnp.float64),
-        alpha=jnp.asarray(alpha, dtype=jnp.float64), kt_ratio=jnp.asarray(kt_ratio, dtype=jnp.float64),
-        load=arr(load, shape), prescribed=arr(prescribed, shape), tau=jnp.asarray(tau, dtype=jnp.float64),
+        E=scalar(E), nu=scalar(nu), alpha=scalar(alpha), kt_ratio=scalar(kt_ratio),
+        load=jnp.zeros(shape, dtype) if load is None else arr(load, shape),
+        prescribed=jnp.zeros(shape, dtype) if prescribed is None else arr(prescribed, shape), tau=scalar(tau),
+        body_force=arr(body_force, (2,)), eigenstrain=arr(eigenstrain, (system.n_cells, 3)),
     )

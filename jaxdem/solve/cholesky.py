@@ -10,7 +10,10 @@ and because ``K`` is symmetric the adjoint system is solved with ``K`` itself.
 Factorisations are kept in a small host-side cache (``CACHE_SIZE`` entries,
 least recently used out) keyed by the matrix itself, so the adjoint solve of a
 gradient, the tangent solves of a Jacobian and repeated right-hand sides reuse
-the forward factor instead of factorising again. ``vmap`` runs the callbacks
+the forward factor instead of factorising again. Every solve takes one step of
+iterative refinement (``x += K^-1 (b - K x)`` with the same factor): it costs a
+sparse mat-vec and a back-substitution and brings the residual of stiff,
+penalty-dominated systems (FHEM with ``alpha = 1e6``) from ~1e-8 to round-off. ``vmap`` runs the callbacks
 sequentially, one factorisation per batch member. A matrix that is not positive
 definite yields NaN, which the checked front end reports.
 
@@ -24,6 +27,7 @@ from collections import OrderedDict
 
 import jax
 import numpy as np
+import scipy.sparse
 
 try:
     import cholespy
@@ -63,6 +67,8 @@ def _solver_for(n, rows, cols, values):
         _cache.move_to_end(key)
         return hit[3]
     solver = _factor(n, rows, cols, values)
+    if solver is not None:
+        solver = (solver, scipy.sparse.csr_matrix((values, (rows, cols)), shape=(n, n)))
     _cache[key] = (values, rows, cols, solver)
     while len(_cache) > CACHE_SIZE:
         _cache.popitem(last=False)
@@ -73,10 +79,12 @@ def _host_solve(rows, cols, values, rhs):
     solver = _solver_for(rhs.shape[0], rows, cols, values)
     if solver is None:
         return np.full(rhs.shape, np.nan, dtype=rhs.dtype)
+    factor, K = solver
     b = np.array(rhs, dtype=rhs.dtype)
-    x = np.zeros_like(b)
-    solver.solve(b, x)
-    return x
+    x, dx = np.zeros_like(b), np.zeros_like(b)
+    factor.solve(b, x)
+    factor.solve(np.ascontiguousarray(b - K @ x, dtype=b.dtype), dx)  # iterative refinement
+    return x + dx
 
 
 def cholesky_solve(rows, cols, values, rhs):

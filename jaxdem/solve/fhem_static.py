@@ -19,7 +19,8 @@ from .static import RESIDUAL_TOL, checked_run, constrained_solve
 class FHEMSolution(eqx.Module):
     """``displacement`` ``(nodes, 2)``; ``interface_traction`` ``(ni, 2)`` normal and
     tangential, tension positive; ``reaction`` ``(nodes, 2)`` nodal forces of the
-    supports; ``residual`` relative equilibrium residual on the free DOFs."""
+    supports; ``residual`` the normwise backward error of equilibrium on the free DOFs,
+    ``|K u - f| / (|f| + ||K| |u||)``."""
 
     displacement: Float[Array, "nodes 2"]
     interface_traction: Float[Array, "ni 2"]
@@ -31,14 +32,15 @@ def solve_fhem_static(system, params, method: str = "auto") -> FHEMSolution:
     """Static equilibrium of an FHEM assembly (module docstring)."""
     values = system.pattern.assemble(*system.cell_blocks(params), system.spring_blocks(params))
     force_unit = params.E * system.a
-    load = (params.load / force_unit).reshape(-1)
+    load = system.nodal_loads(params)
     u_presc = jnp.where(system.free, 0.0, (params.prescribed / system.a).reshape(-1))
     u, coupling = constrained_solve(system.pattern, values, load, system.free, u_presc, method,
                                     symmetric=system.element == "vem")
     imbalance = system.pattern.matvec(values, u) - load
     free = system.free
-    scale = jnp.linalg.norm(load) + jnp.linalg.norm(jnp.where(free, coupling, 0.0)) + jnp.linalg.norm(
-        jnp.where(free, 0.0, imbalance))
+    # normwise backward error: the residual against the size of the terms it balances
+    scale = jnp.linalg.norm(jnp.where(free, load, 0.0)) + jnp.linalg.norm(
+        jnp.where(free, system.pattern.matvec(jnp.abs(values), jnp.abs(u)), 0.0))
     residual = jnp.linalg.norm(jnp.where(free, imbalance, 0.0)) / jnp.where(scale > 0, scale, 1.0)
     U = u.reshape(-1, 2) * system.a
     stiff = params.alpha * jnp.stack([jnp.ones_like(params.kt_ratio), params.kt_ratio])  # (k_n, k_t) a / E
@@ -50,12 +52,16 @@ def solve_fhem_static(system, params, method: str = "auto") -> FHEMSolution:
 def solve_fhem(system, params, method: str = "auto") -> FHEMSolution:
     """Checked, jitted :func:`solve_fhem_static` for concrete inputs.
 
-    Raises :class:`~jaxdem.errors.SingularAssemblyError` when the assembly is not
-    held (a singular factorisation, non-finite values or a residual above
-    ``RESIDUAL_TOL``), e.g. a mesh without enough prescribed DOFs.
+    Before the solve, :func:`~jaxdem.models.checks.check_fhem_supports` names a
+    cluster of cells left free to move rigidly. Raises
+    :class:`~jaxdem.errors.SingularAssemblyError` when the solve itself fails (a
+    singular factorisation, non-finite values or a residual above
+    ``RESIDUAL_TOL``), e.g. a mechanism between cells with ``kt_ratio = 0``.
     """
-    cause = ("the cells are not held against rigid motion (prescribe more DOFs) or the penalty alpha "
-             "is too large for float64 (keep it <= 1e7)")
-    return checked_run(lambda: _solve_fhem_jit(system, params, method), RESIDUAL_TOL["float64"], cause)
+    from ..models.checks import check_fhem_supports
+
+    check_fhem_supports(system)
+    cause = "the assembly is singular: a mechanism between cells (kt_ratio = 0?) or too few prescribed DOFs"
+    return checked_run(lambda: _solve_fhem_jit(system, params, method), RESIDUAL_TOL[system.dtype], cause)
 
 _solve_fhem_jit = eqx.filter_jit(solve_fhem_static)

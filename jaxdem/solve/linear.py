@@ -47,6 +47,7 @@ def linear_solve(
     tol: float | None = None,
     maxiter: int | None = None,
     symmetric: bool = True,
+    transpose: bool = False,
 ) -> Float[Array, " n"]:
     """Solve ``K x = rhs`` for ``K`` given by ``values`` on ``pattern``.
 
@@ -58,6 +59,7 @@ def linear_solve(
     - `tol`, `maxiter`: Krylov stopping rule: relative residual (default 1e-12 in
       float64, 1e-6 in float32) and iteration cap (default ``10 n``).
     - `symmetric`: whether ``K`` is symmetric (required by ``"cholesky"`` and ``"cg"``).
+    - `transpose`: solve ``K^T x = rhs`` instead (adjoint solves of non-symmetric systems).
 
     **Returns:** ``x``, shape ``(n,)``.
     """
@@ -70,7 +72,8 @@ def linear_solve(
     if method == "direct":
         if values.dtype != jnp.float64:
             raise ValueError("the KLU backend ('direct') is float64 only; use 'cholesky' or 'cg' in float32")
-        return klujax.solve(pattern.rows, pattern.cols, values, rhs)
+        rows, cols = (pattern.cols, pattern.rows) if transpose else (pattern.rows, pattern.cols)
+        return klujax.solve(rows, cols, values, rhs)
     if method == "cholesky":
         return cholesky.cholesky_solve(pattern.rows, pattern.cols, values, rhs)
     inv_diag = 1.0 / pattern.diagonal(values)

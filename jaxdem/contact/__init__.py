@@ -1,0 +1,16 @@
+"""Contact and interface laws with history (paper sect. 2.2 and 3.3), smoothed and hard.
+
+A law maps ``(jump, history, params) -> (force or traction, new history)``;
+``width = 0`` is the paper's hard law, a positive width its smoothed version for
+gradients (:mod:`.smooth`).
+"""
+
+from .bond import RESIDUAL, BondParams, ContactState, bond_law, bond_params, failure_index, intact_fraction
+from .normal import cut_off, elastic_normal
+from .shear import elliptic, mohr_coulomb, residual_friction
+from .smooth import clamp, ramp, step
+
+__all__ = [
+    "RESIDUAL", "BondParams", "ContactState", "bond_law", "bond_params", "clamp", "cut_off", "elastic_normal", "elliptic",
+    "failure_index", "intact_fraction", "mohr_coulomb", "ramp", "residual_friction", "step",
+]

@@ -1,0 +1,170 @@
+"""The bonded contact law with history: debond, Mohr-Coulomb, residual friction.
+
+One law covers the paper's interfaces, per contact (SPFC: forces and jumps of
+eq. 17a; FHEM: tractions and jumps of the penalty springs, eq. 6), tension
+positive, ``jump = (Delta_n, Delta_t)`` with ``Delta_n > 0`` opening:
+
+1. elastic trial: ``N_e`` (linear or eq. 21, :mod:`.normal`),
+   ``Q_e = k_t (Delta_t - slip)``;
+2. failure index ``f = max(N_e / N+, |Q_e| / tau_bond(N_e))``, the second term
+   only when ``shear_breaks`` (a bonded-particle bond that breaks in shear, SPFC
+   a); otherwise shear is perfectly plastic at ``tau_bond``, the FHEM cone ``K``);
+   the history keeps ``kappa = max(kappa_old, f)``, so damage never heals;
+3. intact fraction ``d = 1 - step(kappa - 1)``: hard (``width = 0``), a bond
+   breaks exactly when ``N_e > N+`` or the shear limit is exceeded; smoothed, it
+   fades over a band of relative width ``width`` around the strength;
+4. ``N`` after the tension cut-off (compression always carried, residual
+   stiffness ``residual * k_n`` in tension, and ``residual * k_t`` beyond the
+   shear limit, so that a body held only by cut springs keeps a regular
+   stiffness matrix); ``Q`` clamped to the shear limit of
+   the state: ``tau_bond(N)`` for intact plastic bonds (Mohr-Coulomb, standard or
+   the paper's ``chi`` variant, :mod:`.shear`), the residual friction
+   ``max(-N, 0) tan(phi_r)`` for broken ones, capped by the elliptic limit
+   (eq. 20) when ``k0`` is given; the plastic slip is ``Delta_t - Q / k_t``.
+
+Special cases: the FHEM rock law is ``shear_breaks=False`` with ``c, phi``; the
+coal-seam brittle law (shear limit ``c``, no tension) is ``tensile = 0``,
+``tan_phi = 0``, ``shear_breaks=False``; a PFC-like bond is ``shear_breaks=True``.
+
+Smoothing widths are relative to the contact's strength scale
+``max(N+, c)``, so ``width`` is unit-free; ``width = 0`` is the hard law of the
+paper, exactly.
+"""
+
+from __future__ import annotations
+
+import equinox as eqx
+import numpy as np
+import jax.numpy as jnp
+from jaxtyping import Array, Float
+
+from .normal import cut_off, elastic_normal
+from .shear import elliptic, mohr_coulomb, residual_friction
+from .smooth import clamp, step
+
+RESIDUAL = 1e-6  # tension stiffness left in a broken contact, relative to k_n
+
+
+class BondParams(eqx.Module):
+    """Per-contact law parameters (user units; arrays ``(nc,)`` or scalars):
+    stiffnesses ``kn``, ``kt``; ``tensile`` strength ``N+``; ``cohesion`` ``c``;
+    ``tan_phi`` of the intact bond and ``tan_phi_r`` after failure; smoothing
+    ``width`` (relative, 0 = hard); ``residual`` tension stiffness; optional
+    eq. (21) ``exponent`` and ``delta_ref``; optional eq. (20) ``k0``."""
+
+    kn: Float[Array, "..."]
+    kt: Float[Array, "..."]
+    tensile: Float[Array, "..."]
+    cohesion: Float[Array, "..."]
+    tan_phi: Float[Array, "..."]
+    tan_phi_r: Float[Array, "..."]
+    width: Float[Array, ""]
+    residual: Float[Array, ""] = RESIDUAL
+    exponent: Float[Array, "..."] | None = None
+    delta_ref: Float[Array, "..."] | None = None
+    k0: Float[Array, "..."] | None = None
+    shear_breaks: bool = eqx.field(static=True, default=True)
+    cohesion_in_tension: bool = eqx.field(static=True, default=True)
+
+    def scaled(self, force: float, length: float) -> "BondParams":
+        """The same law in units of ``force`` and ``length`` (stiffness ``force / length``)."""
+        k = force / length
+
+        def opt(v, unit):
+            return None if v is None else v / unit
+
+        return BondParams(
+            kn=self.kn / k, kt=self.kt / k, tensile=self.tensile / force, cohesion=self.cohesion / force,
+            tan_phi=self.tan_phi, tan_phi_r=self.tan_phi_r, width=self.width, residual=self.residual,
+            exponent=self.exponent, delta_ref=opt(self.delta_ref, length), k0=opt(self.k0, force),
+            shear_breaks=self.shear_breaks, cohesion_in_tension=self.cohesion_in_tension,
+        )
+
+
+class ContactState(eqx.Module):
+    """History per contact: ``kappa`` (largest failure index so far; broken above 1)
+    and plastic tangential ``slip``."""
+
+    kappa: Float[Array, " nc"]
+    slip: Float[Array, " nc"]
+
+    @staticmethod
+    def fresh(n: int, dtype=jnp.float64) -> "ContactState":
+        return ContactState(jnp.zeros(n, dtype), jnp.zeros(n, dtype))
+
+
+def _ratio(x, y):
+    """``x / y`` for ``y >= 0``, large where ``y`` vanishes, without NaN gradients."""
+    ok = y > 1e-300
+    return jnp.where(ok, x / jnp.where(ok, y, 1.0), jnp.where(x > 0, 1e30, 0.0))
+
+
+def failure_index(jump, state: ContactState, p: BondParams):
+    """``f`` of step 2 (module docstring) and the trial forces ``N_e, Q_e``."""
+    n_e = elastic_normal(jump[..., 0], p.kn, p.exponent, p.delta_ref)
+    q_e = p.kt * (jump[..., 1] - state.slip)
+    w = p.width * jnp.maximum(p.tensile, p.cohesion)
+    index = _ratio(n_e, p.tensile)
+    if p.shear_breaks:
+        index = jnp.maximum(index, _ratio(jnp.abs(q_e), mohr_coulomb(n_e, p.cohesion, p.tan_phi,
+                                                                     p.cohesion_in_tension, w)))
+    return index, n_e, q_e, w
+
+
+def intact_fraction(kappa, width):
+    """``d = 1 - step(kappa - 1)``, hard for ``width = 0``."""
+    return 1.0 - step(kappa - 1.0, width)
+
+
+def bond_law(jump, state: ContactState, p: BondParams):
+    """``(forces (..., 2), new state)`` of the bonded law (module docstring)."""
+    index, n_e, q_e, w = failure_index(jump, state, p)
+    kappa = jnp.maximum(state.kappa, index)
+    d = intact_fraction(kappa, p.width)
+    normal = cut_off(n_e, d, p.residual, w)
+    friction = residual_friction(normal, p.tan_phi_r, w)
+    if p.k0 is not None:
+        friction = jnp.minimum(friction, elliptic(normal, p.k0))
+    if p.shear_breaks:
+        limited = clamp(q_e, friction, w)
+        limited = limited + p.residual * (q_e - limited)  # residual stiffness of sliding springs
+        shear = d * q_e + (1.0 - d) * limited
+    else:
+        bond = mohr_coulomb(normal, p.cohesion, p.tan_phi, p.cohesion_in_tension, w)
+        if p.k0 is not None:
+            bond = jnp.minimum(bond, elliptic(normal, p.k0))
+        limited = clamp(q_e, d * bond + (1.0 - d) * friction, w)
+        shear = limited + p.residual * (q_e - limited)
+    slip = jump[..., 1] - shear / p.kt
+    return jnp.stack([normal, shear], axis=-1), ContactState(kappa, slip)
+
+
+def bond_params(n: int, kn, kt, tensile, cohesion, tan_phi=0.0, tan_phi_r=None, width=0.0,
+                residual=RESIDUAL, exponent=None, delta_ref=None, k0=None, shear_breaks=True,
+                cohesion_in_tension=True, dtype=jnp.float64) -> BondParams:
+    """:class:`BondParams` for ``n`` contacts, scalars broadcast; ``tan_phi_r``
+    defaults to ``tan_phi``. Concrete values are checked
+    (:class:`~jaxdem.errors.InvalidParameterError`): stiffnesses positive,
+    strengths, friction, width and residual non-negative, everything finite."""
+    from ..elements.kelvin import is_traced
+    from ..errors import InvalidParameterError
+
+    tan_phi_r = tan_phi if tan_phi_r is None else tan_phi_r
+    values = dict(kn=kn, kt=kt, tensile=tensile, cohesion=cohesion, tan_phi=tan_phi, tan_phi_r=tan_phi_r)
+    for name, v in dict(values, width=width, residual=residual).items():
+        if is_traced(v):
+            continue
+        a = np.asarray(v, dtype=np.float64)
+        positive = name in ("kn", "kt")
+        if not np.all(np.isfinite(a)) or np.any(a <= 0 if positive else a < 0):
+            raise InvalidParameterError(
+                f"contact law parameter {name} must be finite and {'positive' if positive else 'non-negative'}")
+    if exponent is not None and delta_ref is None:
+        raise InvalidParameterError("the nonlinear normal stiffness (eq. 21) needs a reference length delta_ref")
+
+    def arr(v):
+        return None if v is None else jnp.broadcast_to(jnp.asarray(v, dtype), (n,))
+
+    return BondParams(**{k: arr(v) for k, v in values.items()}, width=jnp.asarray(width, dtype),
+                      residual=jnp.asarray(residual, dtype), exponent=arr(exponent), delta_ref=arr(delta_ref),
+                      k0=arr(k0), shear_breaks=shear_breaks, cohesion_in_tension=cohesion_in_tension)

@@ -1,0 +1,33 @@
+"""Normal spring laws of a contact (SPFC sect. 3.3, FHEM sect. 2.2). Tension positive.
+
+- Elastic normal force, linear or with the paper's nonlinear compression
+  stiffness (eq. 21) made dimensionally sound with a reference length
+  (DESIGN.md): ``k_n = k_n0 (1 + |Delta_n| / delta_ref)^s`` for ``Delta_n < 0``, so
+  that ``N_e = k_n(Delta_n) Delta_n``; tension stays linear. The force is
+  continuously differentiable at ``Delta_n = 0``.
+- Tension cut-off with debond (eq. 20 b, FHEM cone ``K``): an intact fraction
+  ``d`` carries tension; a broken contact carries compression only (no
+  penetration: "a compressed broken contact still carries compression") plus a
+  documented residual tension stiffness ``residual * k_n`` that keeps the
+  assembly solvable when many springs are cut:
+  ``N = N_e - (1 - d) (1 - residual) ramp(N_e)``.
+"""
+
+from __future__ import annotations
+
+import jax.numpy as jnp
+
+from .smooth import ramp
+
+
+def elastic_normal(delta_n, kn, exponent=None, delta_ref=None):
+    """``N_e``: linear, or eq. (21) in compression when ``exponent`` is given."""
+    if exponent is None:
+        return kn * delta_n
+    closing = jnp.maximum(-delta_n, 0.0)
+    return kn * (1.0 + closing / delta_ref) ** exponent * delta_n
+
+
+def cut_off(n_elastic, intact, residual, width):
+    """Normal force after the tension cut-off (module docstring); ``width`` in force units."""
+    return n_elastic - (1.0 - intact) * (1.0 - residual) * ramp(n_elastic, width)
