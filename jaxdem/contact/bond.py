@@ -5,7 +5,8 @@ eq. 17a; FHEM: tractions and jumps of the penalty springs, eq. 6), tension
 positive, ``jump = (Delta_n, Delta_t)`` with ``Delta_n > 0`` opening:
 
 1. elastic trial: ``N_e`` (linear or eq. 21, :mod:`.normal`),
-   ``Q_e = k_t (Delta_t - slip)``;
+   ``Q_e = k_t (Delta_t - slip)``, plus the eigenforces ``lambda`` of eq. (10-11)
+   when given (swelling, gas pressure, prestress act on the strength like any force);
 2. failure index ``f = max(N_e / N+, |Q_e| / tau_bond(N_e))``, the second term
    only when ``shear_breaks`` (a bonded-particle bond that breaks in shear, SPFC
    a); otherwise shear is perfectly plastic at ``tau_bond``, the FHEM cone ``K``);
@@ -93,21 +94,26 @@ class ContactState(eqx.Module):
         return ContactState(jnp.zeros(n, dtype), jnp.zeros(n, dtype))
 
 
-def _ratio(x, y):
-    """``x / y`` for ``y >= 0``, large where ``y`` vanishes, without NaN gradients."""
-    ok = y > 1e-300
-    return jnp.where(ok, x / jnp.where(ok, y, 1.0), jnp.where(x > 0, 1e30, 0.0))
+def _ratio(x, y, floor):
+    """``x / y`` for ``y >= 0``; where ``y <= floor`` (a vanished strength) a constant
+    ``1e6`` for ``x > 0`` (broken) or 0, so that neither value nor gradient overflows."""
+    ok = y > floor
+    return jnp.where(ok, x / jnp.where(ok, y, 1.0), jnp.where(x > 0, 1e6, 0.0))
 
 
-def failure_index(jump, state: ContactState, p: BondParams):
+def failure_index(jump, state: ContactState, p: BondParams, eigen=None):
     """``f`` of step 2 (module docstring) and the trial forces ``N_e, Q_e``."""
     n_e = elastic_normal(jump[..., 0], p.kn, p.exponent, p.delta_ref)
     q_e = p.kt * (jump[..., 1] - state.slip)
-    w = p.width * jnp.maximum(p.tensile, p.cohesion)
-    index = _ratio(n_e, p.tensile)
+    if eigen is not None:
+        n_e, q_e = n_e + eigen[..., 0], q_e + eigen[..., 1]
+    scale = jnp.maximum(p.tensile, p.cohesion)
+    w = p.width * scale
+    floor = 1e-9 * scale
+    index = _ratio(n_e, p.tensile, floor)
     if p.shear_breaks:
-        index = jnp.maximum(index, _ratio(jnp.abs(q_e), mohr_coulomb(n_e, p.cohesion, p.tan_phi,
-                                                                     p.cohesion_in_tension, w)))
+        strength = mohr_coulomb(n_e, p.cohesion, p.tan_phi, p.cohesion_in_tension, w)
+        index = jnp.maximum(index, _ratio(jnp.abs(q_e), strength, floor))
     return index, n_e, q_e, w
 
 
@@ -116,9 +122,10 @@ def intact_fraction(kappa, width):
     return 1.0 - step(kappa - 1.0, width)
 
 
-def bond_law(jump, state: ContactState, p: BondParams):
-    """``(forces (..., 2), new state)`` of the bonded law (module docstring)."""
-    index, n_e, q_e, w = failure_index(jump, state, p)
+def bond_law(jump, state: ContactState, p: BondParams, eigen=None):
+    """``(forces (..., 2), new state)`` of the bonded law (module docstring); optional
+    eigenforces ``eigen`` ``(..., 2)``."""
+    index, n_e, q_e, w = failure_index(jump, state, p, eigen)
     kappa = jnp.maximum(state.kappa, index)
     d = intact_fraction(kappa, p.width)
     normal = cut_off(n_e, d, p.residual, w)
@@ -135,7 +142,7 @@ def bond_law(jump, state: ContactState, p: BondParams):
             bond = jnp.minimum(bond, elliptic(normal, p.k0))
         limited = clamp(q_e, d * bond + (1.0 - d) * friction, w)
         shear = limited + p.residual * (q_e - limited)
-    slip = jump[..., 1] - shear / p.kt
+    slip = jump[..., 1] - (shear if eigen is None else shear - eigen[..., 1]) / p.kt
     return jnp.stack([normal, shear], axis=-1), ContactState(kappa, slip)
 
 

@@ -1,19 +1,27 @@
-"""Quasi-static incremental runs with contact laws that have history (SPFC).
+"""Quasi-static incremental runs with contact laws that have history (SPFC and FHEM).
 
 A run is a :class:`LoadPath`: per increment, the point loads and the values of the
-prescribed DOFs (displacement control moves platens or disks). Each increment
-solves the nonlinear equilibrium (eq. 19 with the forces of a contact law)
+prescribed DOFs (displacement control moves platens, disks or cell edges). Each
+increment solves the nonlinear equilibrium
 
-    R(U) = B^T F(B U; history) - f_ext = 0   on the free DOFs,
+    R(u) = K_lin u + sum_c w_c B_c^T F(B_c u; history) - f_ext = 0   on the free DOFs,
+
+with the contact jumps ``B_c u`` and weights ``w_c`` of a :class:`ContactModel`:
+SPFC (eq. 19; ``B`` of eq. 17a, no linear part) or FHEM (the cells' stiffness as
+``K_lin``, the interface springs of eq. 6 carrying the law's tractions, ``w`` the
+edge length),
 
 from the previous state, then updates the history (damage, slip) at the
 converged state; :func:`jax.lax.scan` chains the increments.
 
 Two solvers:
 
+Every increment starts from a tangent predictor (:func:`_predict`). Then:
+
 - ``"newton"`` (smoothed laws, differentiable): Newton's method on the sparse
   consistent tangent ``sum_c B_c^T (dF/dDelta)_c B_c`` (non-symmetric with
-  friction: KLU), with a backtracking line search on ``|R|``. The increment is a
+  friction: KLU), with a backtracking line search on ``|R|``; where it stalls, the
+  secant iteration below crosses the jump and Newton polishes. The increment is a
   ``jax.custom_vjp``: its gradient is the implicit-function adjoint, one
   transposed solve with the converged tangent, never the unrolled iterations.
 - ``"secant"`` (the paper's method, for the hard laws): solve with the secant
@@ -22,10 +30,13 @@ Two solvers:
   paper's gradual removal. Not differentiated (the hard law has no useful
   gradient); its outputs carry ``stop_gradient``.
 
-Loss of equilibrium (load control past the peak, snap-back) shows as an
-increment that does not converge: the run keeps the last converged state for
-all later increments, and :class:`IncrementalResult` reports ``converged`` per
-increment, the first failed increment and the peak load, never NaN.
+Loss of equilibrium (load control past the peak, snap-back, an assembly that has
+fallen apart) shows as an increment that does not converge, or that balances
+only through the residual stiffness of cut springs, which moves a free DOF by more
+than ``MAX_INCREMENT`` mean radii (or radians) in one increment, far outside the
+small-displacement theory of eq. (17a): the run keeps the last converged state for all
+later increments, and :class:`IncrementalResult` reports ``converged`` per
+increment, the first failed increment and the peak reaction, never NaN.
 
 Units: the solve runs in units of the mean disk radius and ``k_ref`` (mean
 ``k_n``), as the linear solve does.
@@ -33,41 +44,126 @@ Units: the solve runs in units of the mean disk radius and ``k_ref`` (mean
 
 from __future__ import annotations
 
-from functools import partial
-
 import equinox as eqx
 import jax
 import numpy as np
 import jax.numpy as jnp
 from jaxtyping import Array, Bool, Float, Int
 
-from ..contact.bond import BondParams, ContactState, bond_law
+from ..contact.bond import BondParams, ContactState, bond_law, intact_fraction
 from .linear import linear_solve
+from .sparse import SparsePattern
 from .static import constrained_solve
 
 LINE_SEARCH = 2.0 ** -np.arange(8.0)  # step lengths tried by Newton's line search
 
 
-class LoadPath(eqx.Module):
-    """Per increment: ``load`` and ``prescribed`` values, each ``(n_steps, n_bodies, dpb)``."""
+class ContactModel(eqx.Module):
+    """The assembly seen by the incremental solver, in scaled units (build it with
+    :func:`spfc_contact_model` or :func:`fhem_contact_model`).
 
-    load: Float[Array, "steps nb dpb"]
-    prescribed: Float[Array, "steps nb dpb"]
+    ``b`` ``(nc, 2, m)`` jump operators and ``dofs`` ``(nc, m)``; ``weight`` ``(nc,)``
+    (0 on padding); ``linear`` values of the contact-free stiffness on ``pattern``
+    (FHEM cells) or ``None``; ``dof_unit`` and ``force_unit`` ``(n_dof,)`` convert to
+    user units, ``contact_unit`` the contact forces; ``shape`` of ``U``."""
+
+    b: Float[Array, "nc 2 m"]
+    dofs: Int[Array, "nc m"]
+    weight: Float[Array, " nc"]
+    free: Bool[Array, " ndof"]
+    pattern: SparsePattern
+    linear: Float[Array, " nnz"] | None
+    dof_unit: Float[Array, " ndof"]
+    force_unit: Float[Array, " ndof"]
+    contact_unit: Float[Array, ""]
+    length_unit: Float[Array, ""]
+    f_const: Float[Array, " ndof"]
+    eigen: Float[Array, "nc 2"] | None
+    shape: tuple = eqx.field(static=True)
+
+    @property
+    def n_dof(self) -> int:
+        return int(self.free.shape[0])
+
+    @property
+    def n_contacts(self) -> int:
+        return int(self.weight.shape[0])
+
+
+def spfc_contact_model(system, law: BondParams, eigen=None, body_force=None):
+    """``(model, scaled law)`` of an SPFC system; units: mean radius and mean ``k_n``.
+    Optional constant eigenforces ``eigen`` ``(nc, 2)`` (eq. 10-11, inside the law) and
+    ``body_force`` (weight per area, as in SPFC) act in every increment."""
+    if system.dtype != jnp.float64:
+        raise ValueError("incremental runs are float64 only (the KLU backend)")
+    k_ref = jnp.sum(law.kn * system.mask) / jnp.maximum(jnp.sum(system.mask), 1.0)
+    per_body = k_ref * system.length * jnp.array([1.0, 1.0, system.length][: system.dpb])
+    force_unit = jnp.tile(per_body, system.n_bodies)
+    f_const = jnp.zeros(system.n_dof)
+    if body_force is not None:
+        weight = jnp.zeros((system.n_bodies, system.dpb)).at[: system.n_disks, :2].add(
+            system.disk_area[:, None] * jnp.asarray(body_force)[None, :])
+        f_const = weight.reshape(-1) / force_unit
+    model = ContactModel(system.b, system.dofs, system.mask, system.free, system.pattern, None,
+                         jnp.tile(system.dof_scale(), system.n_bodies), force_unit, k_ref * system.length,
+                         jnp.asarray(system.length), f_const,
+                         None if eigen is None else jnp.asarray(eigen) / (k_ref * system.length),
+                         (system.n_bodies, system.dpb))
+    return model, law.scaled(k_ref * system.length, system.length)
+
+
+def fhem_contact_model(system, params, law: BondParams):
+    """``(model, scaled law)`` of an FHEM assembly whose interface springs follow ``law``
+    (tractions: stiffness per length, strengths as stresses); units ``a`` and ``E``.
+    The elastic cells form the linear part; body force and eigenstrain of ``params``
+    load every increment (``params.load`` and the linear penalty ``params.alpha`` are
+    not used: the path carries the loads, the law the springs). The law's
+    ``residual`` is taken relative to the cells' stiffness ``E / a`` rather than to the
+    penalty ``k_n``, which would leave a cut interface far too stiff."""
+    if system.dtype != "float64":
+        raise ValueError("incremental runs are float64 only (the KLU backend)")
+    values = system.pattern.assemble(*system.cell_blocks(params), jnp.zeros((system.spring_dofs.shape[0], 4, 4)))
+    eye = jnp.eye(2)
+    b = jnp.einsum("crk,kl->crl", system.spring_frame, jnp.concatenate([-eye, eye], axis=1))
+    n_dof = 2 * system.n_nodes
+    f_const = system.nodal_loads(eqx.tree_at(lambda p: p.load, params, jnp.zeros_like(params.load)))
+    model = ContactModel(b, system.spring_dofs, system.spring_length, system.free, system.pattern, values,
+                         jnp.full(n_dof, system.a), jnp.full(n_dof, params.E * system.a), params.E,
+                         jnp.asarray(system.a), f_const, None, (system.n_nodes, 2))
+    scaled = law.scaled(params.E * system.a, system.a)
+    penalty = jnp.sum(scaled.kn * system.spring_length) / jnp.sum(system.spring_length)
+    return model, eqx.tree_at(lambda p: p.residual, scaled, scaled.residual / penalty)
+
+
+class LoadPath(eqx.Module):
+    """Per increment: ``load`` and ``prescribed`` values, each ``(n_steps, *U.shape)``."""
+
+    load: Float[Array, "steps ..."]
+    prescribed: Float[Array, "steps ..."]
 
 
 class IncrementalResult(eqx.Module):
-    """Per increment: body DOFs ``U``, contact ``force`` ``(N, Q)``, support
-    ``reaction``, intact fraction of every bond, ``converged``, ``iterations`` and
-    the final relative ``residual``."""
+    """Per increment: DOFs ``U``, contact ``force`` (``(N, Q)`` or interface tractions),
+    support ``reaction``, intact fraction of every bond, ``converged``, ``iterations``
+    and the final relative ``residual``."""
 
-    U: Float[Array, "steps nb dpb"]
+    U: Float[Array, "steps ..."]
     force: Float[Array, "steps nc 2"]
-    reaction: Float[Array, "steps nb dpb"]
+    reaction: Float[Array, "steps ..."]
     intact: Float[Array, "steps nc"]
     state: ContactState
     converged: Bool[Array, " steps"]
     iterations: Int[Array, " steps"]
     residual: Float[Array, " steps"]
+
+    def peak_reaction(self, *index) -> float:
+        """Largest ``|reaction[index]|`` (a sum when ``index`` selects several DOFs)
+        over the converged increments (host)."""
+        import numpy as np
+
+        r = np.asarray(self.reaction)[(slice(None),) + index].reshape(self.reaction.shape[0], -1).sum(axis=1)
+        r = np.abs(r)[np.asarray(self.converged)]
+        return float(r.max()) if r.size else 0.0
 
     def failed_at(self) -> int:
         """The first increment that lost equilibrium, ``-1`` if none (host)."""
@@ -77,132 +173,175 @@ class IncrementalResult(eqx.Module):
         return int(bad[0]) if bad.size else -1
 
 
-def _scales(system, bond: BondParams):
-    k_ref = jnp.sum(bond.kn * system.mask) / jnp.maximum(jnp.sum(system.mask), 1.0)
-    force_unit = k_ref * system.length * jnp.array([1.0, 1.0, system.length][: system.dpb], dtype=system.dtype)
-    return k_ref, force_unit
+def _jumps(model, u):
+    return jnp.einsum("cra,ca->cr", model.b, u[model.dofs])
 
 
-def _forces(system, u, state, law):
+def _forces(model, u, state, law):
     """Scaled contact forces and new state for scaled DOFs ``u``."""
-    jump = jnp.einsum("cra,ca->cr", system.b, u[system.dofs])
-    F, new = bond_law(jump, state, law)
-    return F * system.mask[:, None], new
+    F, new = bond_law(_jumps(model, u), state, law, model.eigen)
+    return F * (model.weight > 0)[:, None], new
 
 
-def _residual(system, u, state, law, f):
-    F, _ = _forces(system, u, state, law)
-    per_dof = jnp.einsum("cra,cr->ca", system.b, F)
-    return jax.ops.segment_sum(per_dof.reshape(-1), system.dofs.reshape(-1), num_segments=system.n_dof) - f
+def _residual(model, u, state, law, f):
+    F, _ = _forces(model, u, state, law)
+    per_dof = jnp.einsum("cra,cr->ca", model.b, F * model.weight[:, None])
+    r = jax.ops.segment_sum(per_dof.reshape(-1), model.dofs.reshape(-1), num_segments=model.n_dof) - f
+    if model.linear is not None:
+        r = r + model.pattern.matvec(model.linear, u)
+    return r
 
 
-def _relative(system, r, f, u):
+def _relative(model, r, f, u):
     """``|R|`` on the free DOFs against the loads and reactions it balances, and the
     forces ``k_ref |u|`` the motion would cause elastically (in scaled units ``k_ref = 1``;
     this keeps the measure meaningful when every spring is cut)."""
-    scale = jnp.linalg.norm(f) + jnp.linalg.norm(jnp.where(system.free, 0.0, r + f)) + jnp.linalg.norm(u)
-    return _norm_free(system, r) / (scale + 1e-30)
+    scale = jnp.linalg.norm(f) + jnp.linalg.norm(jnp.where(model.free, 0.0, r + f)) + jnp.linalg.norm(u)
+    return _norm_free(model, r) / (scale + 1e-30)
 
 
-def _tangent(system, u, state, law):
-    jump = jnp.einsum("cra,ca->cr", system.b, u[system.dofs])
-    D = jax.vmap(jax.jacfwd(lambda j, s, p: bond_law(j, s, p)[0]), in_axes=(0, 0, 0))(
-        jump, state, _per_contact(law))
-    D = D * system.mask[:, None, None]
-    return system.pattern.assemble(jnp.einsum("cra,crs,csb->cab", system.b, D, system.b))
+def _contact_blocks(model, D):
+    """``w B^T D B`` per contact."""
+    return jnp.einsum("cra,crs,csb->cab", model.b, D * model.weight[:, None, None], model.b)
 
 
+def _assemble(model, blocks):
+    """Contact blocks (the pattern's last group) plus the linear part."""
+    values = model.pattern.assemble_group(len(model.pattern.slots) - 1, blocks)
+    return values if model.linear is None else values + model.linear
+
+
+def _tangent(model, u, state, law):
+    D = jax.vmap(jax.jacfwd(lambda j, s, p, e: bond_law(j, s, p, e)[0]), in_axes=(0, 0, 0, 0))(
+        _jumps(model, u), state, _per_contact(law), model.eigen)
+    return _assemble(model, _contact_blocks(model, D * (model.weight > 0)[:, None, None]))
 def _per_contact(law: BondParams):
     """``law`` with scalars broadcast so that ``vmap`` runs over contacts."""
     n = law.kn.shape[0]
     return jax.tree_util.tree_map(lambda v: jnp.broadcast_to(v, (n,)), law)
 
 
-def _reduced(system, values):
-    free = system.free
-    keep = free[system.pattern.rows] & free[system.pattern.cols]
-    pivot = jnp.zeros_like(values).at[system.pattern.diag].set(jnp.where(free, 0.0, 1.0))
+MAX_INCREMENT = 0.1  # largest free-DOF change per increment (mean radii, radians): beyond it, a collapse
+REGULARISER = 1e-10  # added to the free diagonal, relative to its largest entry
+
+
+def _reduced(model, values):
+    """Free-free block with unit pivots on prescribed DOFs, and a tiny diagonal shift
+    (``REGULARISER``) so that a singular tangent at a limit point (a peak under load
+    control) gives a failed increment, not a failed factorisation."""
+    free = model.free
+    keep = free[model.pattern.rows] & free[model.pattern.cols]
+    diag = jnp.abs(values[model.pattern.diag])
+    shift = REGULARISER * jnp.max(jnp.where(free, diag, 0.0))
+    pivot = jnp.zeros_like(values).at[model.pattern.diag].set(jnp.where(free, shift, 1.0))
     return jnp.where(keep, values, 0.0) + pivot
 
 
-def _norm_free(system, r):
-    return jnp.linalg.norm(jnp.where(system.free, r, 0.0))
+def _norm_free(model, r):
+    return jnp.linalg.norm(jnp.where(model.free, r, 0.0))
 
 
-def _newton(system, tol, max_iter, u0, state, law, f):
+def _newton(model, tol, max_iter, u0, state, law, f):
     """Newton with line search from ``u0`` (prescribed entries already set)."""
 
     def body(carry):
         u, _, it = carry
-        r = _residual(system, u, state, law, f)
-        values = _reduced(system, _tangent(system, u, state, law))
-        du = linear_solve(system.pattern, values, jnp.where(system.free, -r, 0.0), "direct", symmetric=False)
-        trial = jax.vmap(lambda a: _norm_free(system, _residual(system, u + a * du, state, law, f)))(LINE_SEARCH)
+        r = _residual(model, u, state, law, f)
+        values = _reduced(model, _tangent(model, u, state, law))
+        du = linear_solve(model.pattern, values, jnp.where(model.free, -r, 0.0), "direct", symmetric=False)
+        trial = jax.vmap(lambda a: _norm_free(model, _residual(model, u + a * du, state, law, f)))(LINE_SEARCH)
         u = u + jnp.asarray(LINE_SEARCH)[jnp.argmin(trial)] * du
-        return u, _relative(system, _residual(system, u, state, law, f), f, u), it + 1
+        return u, _relative(model, _residual(model, u, state, law, f), f, u), it + 1
 
     def cond(carry):
         _, res, it = carry
         return (res > tol) & (it < max_iter) & jnp.isfinite(res)
 
-    r0 = _relative(system, _residual(system, u0, state, law, f), f, u0)
+    r0 = _relative(model, _residual(model, u0, state, law, f), f, u0)
     u, res, it = jax.lax.while_loop(cond, body, (u0, r0, 0))
     return u, res, it
 
 
-def _increment(system, tol, max_iter):
+def _newton_with_fallback(model, tol, max_iter, u0, state, law, f):
+    """Newton; where it stalls (a steep smoothed softening, w << increment), the secant
+    iteration crosses the jump and Newton polishes its answer."""
+    u, res, it = _newton(model, tol, max_iter, u0, state, law, f)
+
+    def fallback(_):
+        across, _, n_secant, _ = _secant(model, tol, 10 * max_iter, 1.0, u0, state, law, f)
+        u2, res2, n_newton = _newton(model, tol, max_iter, across, state, law, f)
+        return u2, res2, it + n_secant + n_newton
+
+    return jax.lax.cond(res <= tol, lambda _: (u, res, it), fallback, None)
+
+
+def _increment(model, tol, max_iter):
     """The Newton increment as a function with an implicit (adjoint) gradient."""
 
     @jax.custom_vjp
     def solve(u0, state, law, f):
-        return _newton(system, tol, max_iter, u0, state, law, f)
+        return _newton_with_fallback(model, tol, max_iter, u0, state, law, f)
 
     def fwd(u0, state, law, f):
-        out = _newton(system, tol, max_iter, u0, state, law, f)
+        out = _newton_with_fallback(model, tol, max_iter, u0, state, law, f)
         return out, (out[0], u0, state, law, f)
 
     def bwd(saved, cotangent):
         u, u0, state, law, f = saved
-        u_bar = jnp.where(system.free, cotangent[0], 0.0)
-        values = _reduced(system, _tangent(system, u, state, law))
-        lam = linear_solve(system.pattern, values, u_bar, "direct", symmetric=False, transpose=True)
+        u_bar = jnp.where(model.free, cotangent[0], 0.0)
+        values = _reduced(model, _tangent(model, u, state, law))
+        lam = linear_solve(model.pattern, values, u_bar, "direct", symmetric=False, transpose=True)
         # the prescribed entries of u equal those of u0: their cotangent passes straight through
-        u0_bar = jnp.where(system.free, 0.0, cotangent[0])
-        _, vjp = jax.vjp(lambda s, p, g: jnp.where(system.free, _residual(system, u, s, p, g), 0.0), state, law, f)
+        u0_bar = jnp.where(model.free, 0.0, cotangent[0])
+        _, vjp = jax.vjp(lambda s, p, g: jnp.where(model.free, _residual(model, u, s, p, g), 0.0), state, law, f)
         s_bar, law_bar, f_bar = vjp(-lam)
         # u's prescribed entries also enter R: the adjoint carries them into u0
-        _, vjp_u = jax.vjp(lambda v: jnp.where(system.free, _residual(system, v, state, law, f), 0.0), u)
-        u0_bar = u0_bar + jnp.where(system.free, 0.0, vjp_u(-lam)[0])
+        _, vjp_u = jax.vjp(lambda v: jnp.where(model.free, _residual(model, v, state, law, f), 0.0), u)
+        u0_bar = u0_bar + jnp.where(model.free, 0.0, vjp_u(-lam)[0])
         return u0_bar, s_bar, law_bar, f_bar
 
     solve.defvjp(fwd, bwd)
     return solve
 
 
-def _secant(system, tol, max_iter, omega, u0, state, law, f):
+def _predict(model, u, state, law, f, u0):
+    """Tangent predictor: from the converged ``u`` of the last increment, the linearised
+    response to this increment's loads ``f`` and prescribed values (those of ``u0``).
+    Starting Newton there (rather than at ``u`` with only the prescribed DOFs moved)
+    keeps a displacement step from landing wholly on the springs next to the moved
+    DOFs, which could cut the wrong bond."""
+    full = _tangent(model, u, state, law)
+    step = jnp.where(model.free, 0.0, u0 - u)
+    r = _residual(model, u, state, law, f) + model.pattern.matvec(full, step)
+    du = linear_solve(model.pattern, _reduced(model, full), jnp.where(model.free, -r, 0.0), "direct", symmetric=False)
+    return jnp.where(model.free, u + du, u0)
+
+
+def _secant(model, tol, max_iter, omega, u0, state, law, f):
     """The paper's secant iteration with gradual removal (module docstring)."""
-    k_diag = jnp.stack([law.kn, law.kt], axis=1) * jnp.ones((system.n_contacts, 2))
+    k_diag = jnp.stack([law.kn, law.kt], axis=1) * jnp.ones((model.n_contacts, 2))
 
     def iterate(carry):
         u, kappa, _, it = carry
         trial = ContactState(kappa, state.slip)
-        F, new = _forces(system, u, trial, law)
-        jump = jnp.einsum("cra,ca->cr", system.b, u[system.dofs])
+        F, new = _forces(model, u, trial, law)
+        jump = jnp.einsum("cra,ca->cr", model.b, u[model.dofs])
         plastic = jnp.stack([jnp.zeros_like(state.slip), state.slip], axis=1)
         # secant stiffness of each spring, about its plastic offset
         opening = jump - plastic
         ok = jnp.abs(opening) > 1e-14
         secant = jnp.where(ok, F / jnp.where(ok, opening, 1.0), k_diag)
-        blocks = jnp.einsum("cra,cr,crb->cab", system.b, secant * system.mask[:, None], system.b)
+        secant = secant * (model.weight > 0)[:, None]
+        blocks = _contact_blocks(model, jax.vmap(jnp.diag)(secant))
         # forces of the plastic offsets move to the right-hand side
-        offset = jnp.einsum("cra,cr->ca", system.b, secant * plastic * system.mask[:, None])
-        rhs = f + jax.ops.segment_sum(offset.reshape(-1), system.dofs.reshape(-1), num_segments=system.n_dof)
-        target, _ = constrained_solve(system.pattern, system.pattern.assemble(blocks), rhs, system.free,
-                                      jnp.where(system.free, 0.0, u),
+        offset = jnp.einsum("cra,cr->ca", model.b, secant * plastic * model.weight[:, None])
+        rhs = f + jax.ops.segment_sum(offset.reshape(-1), model.dofs.reshape(-1), num_segments=model.n_dof)
+        target, _ = constrained_solve(model.pattern, _assemble(model, blocks), rhs, model.free,
+                                      jnp.where(model.free, 0.0, u),
                                       "direct", symmetric=False)
-        u_new = jnp.where(system.free, u + omega * (target - u), u)
+        u_new = jnp.where(model.free, u + omega * (target - u), u)
         kappa = jnp.maximum(kappa, new.kappa)
-        res = _relative(system, _residual(system, u_new, ContactState(kappa, state.slip), law, f), f, u_new)
+        res = _relative(model, _residual(model, u_new, ContactState(kappa, state.slip), law, f), f, u_new)
         return u_new, kappa, res, it + 1
 
     def cond(carry):
@@ -213,63 +352,70 @@ def _secant(system, tol, max_iter, omega, u0, state, law, f):
     return u, res, it, ContactState(kappa, state.slip)
 
 
-def run_increments(system, law: BondParams, path: LoadPath, solver: str = "newton", tol: float = 1e-10,
-                   max_iter: int = 50, omega: float = 1.0, state: ContactState | None = None) -> IncrementalResult:
-    """Run ``path`` on the SPFC ``system`` with the contact ``law`` (module docstring).
+def run_increments(model: ContactModel, law: BondParams, path: LoadPath, solver: str = "newton",
+                   tol: float = 1e-10, max_iter: int = 50, omega: float = 1.0,
+                   state: ContactState | None = None) -> IncrementalResult:
+    """Run ``path`` on ``model`` with the contact ``law`` (module docstring).
 
     **Arguments:**
 
-    - `system`: from :func:`jaxdem.models.spfc_system`; its prescribed DOFs follow
-      ``path.prescribed``.
-    - `law`: :class:`~jaxdem.contact.BondParams` (user units).
-    - `path`: the :class:`LoadPath`.
+    - `model`, `law`: from :func:`spfc_contact_model` or :func:`fhem_contact_model`
+      (the law scaled to the model's units).
+    - `path`: the :class:`LoadPath` in user units; the prescribed DOFs of the
+      system follow ``path.prescribed``.
     - `solver`: ``"newton"`` (smoothed laws, differentiable) or ``"secant"`` (hard laws).
     - `tol`: relative residual per increment; `max_iter`: iterations per increment
       (Newton; the secant iteration gets ten times as many); `omega`: secant
       over-relaxation.
-    - `state`: initial history (default: intact, no slip).
+    - `state`: initial history in user units (default: intact, no slip).
 
-    **Returns:** an :class:`IncrementalResult`. Pure and jittable.
+    **Returns:** an :class:`IncrementalResult` in user units. Pure and jittable.
     """
     if solver not in ("newton", "secant"):
         raise ValueError(f"solver must be 'newton' or 'secant', got {solver!r}")
-    k_ref, force_unit = _scales(system, law)
-    scaled = law.scaled(k_ref * system.length, system.length)
-    state = ContactState.fresh(system.n_contacts, system.dtype) if state is None else state
-    state = ContactState(state.kappa, state.slip / system.length)
-    dof_scale = system.dof_scale()
-    newton = _increment(system, tol, max_iter)
+    nc = model.n_contacts
+    state = ContactState.fresh(nc) if state is None else state
+    state = ContactState(state.kappa, state.slip / model.length_unit)
+    newton = _increment(model, tol, max_iter)
 
     def step(carry, x):
         u, st, ok_so_far = carry
         load, presc = x
-        f = (load / force_unit).reshape(-1)
-        u0 = jnp.where(system.free, u, (presc / dof_scale).reshape(-1))
+        f = load.reshape(-1) / model.force_unit + model.f_const
+        u0 = _predict(model, u, st, law, f, jnp.where(model.free, u, presc.reshape(-1) / model.dof_unit))
         if solver == "newton":
-            u1, res, it = newton(u0, st, scaled, f)
+            u1, res, it = newton(u0, st, law, f)
             during = st
         else:  # springs cut during the iterations stay cut
-            u1, res, it, during = jax.lax.stop_gradient(
-                _secant(system, tol, 10 * max_iter, omega, u0, st, scaled, f))
-        ok = ok_so_far & (res <= tol) & jnp.all(jnp.isfinite(u1))
+            u1, res, it, during = jax.lax.stop_gradient(_secant(model, tol, 10 * max_iter, omega, u0, st, law, f))
+        # a runaway increment (held only by the residual stiffness of cut springs) leaves
+        # the small-displacement theory: the assembly has collapsed
+        held = jnp.max(jnp.abs(jnp.where(model.free, u1 - u0, 0.0))) <= MAX_INCREMENT
+        ok = ok_so_far & (res <= tol) & jnp.all(jnp.isfinite(u1)) & held
         u_out = jnp.where(ok, u1, u)
         during = jax.tree_util.tree_map(lambda a, b: jnp.where(ok, a, b), during, st)
-        F, st1 = _forces(system, u_out, during, scaled)
+        F, st1 = _forces(model, u_out, during, law)
         st_out = jax.tree_util.tree_map(lambda a, b: jnp.where(ok, a, b), st1, st)
-        r = _residual(system, u_out, during, scaled, f)
-        reaction = jnp.where(system.free, 0.0, r + f).reshape(system.n_bodies, system.dpb) * force_unit
-        out = (u_out.reshape(system.n_bodies, system.dpb) * dof_scale, F * k_ref * system.length, reaction,
-               _intact(st_out, scaled), ok, it, res)
+        r = _residual(model, u_out, during, law, f)
+        reaction = (jnp.where(model.free, 0.0, r + f) * model.force_unit).reshape(model.shape)
+        out = ((u_out * model.dof_unit).reshape(model.shape), F * model.contact_unit, reaction,
+               intact_fraction(st_out.kappa, law.width), ok, it, res)
         return (u_out, st_out, ok), out
 
-    u_start = jnp.zeros(system.n_dof, system.dtype)
+    u_start = jnp.zeros(model.n_dof)
     (_, final, _), (U, F, reaction, intact, ok, it, res) = jax.lax.scan(
         step, (u_start, state, jnp.array(True)), (path.load, path.prescribed))
-    final = ContactState(final.kappa, final.slip * system.length)
+    final = ContactState(final.kappa, final.slip * model.length_unit)
     return IncrementalResult(U, F, reaction, intact, final, ok, it, res)
 
 
-def _intact(state, law):
-    from ..contact.bond import intact_fraction
+def run_spfc(system, law: BondParams, path: LoadPath, eigen=None, body_force=None, **options) -> IncrementalResult:
+    """:func:`run_increments` of an SPFC system with the contact ``law`` in user units."""
+    model, scaled = spfc_contact_model(system, law, eigen, body_force)
+    return run_increments(model, scaled, path, **options)
 
-    return intact_fraction(state.kappa, law.width)
+
+def run_fhem(system, params, law: BondParams, path: LoadPath, **options) -> IncrementalResult:
+    """:func:`run_increments` of an FHEM assembly whose interfaces follow ``law`` (user units)."""
+    model, scaled = fhem_contact_model(system, params, law)
+    return run_increments(model, scaled, path, **options)

@@ -42,6 +42,10 @@ class SparsePattern(eqx.Module):
         slots = jnp.concatenate([s.reshape(-1) for s in self.slots])
         return jax.ops.segment_sum(values, slots, num_segments=self.nnz)
 
+    def assemble_group(self, group: int, blocks: Float[Array, "blocks m m"]) -> Float[Array, " nnz"]:
+        """Scatter the blocks of one group only (the others count as zero)."""
+        return jax.ops.segment_sum(blocks.reshape(-1), self.slots[group].reshape(-1), num_segments=self.nnz)
+
     def matvec(self, values: Float[Array, " nnz"], x: Float[Array, " n"]) -> Float[Array, " n"]:
         """``K @ x`` for ``K`` given by ``values`` on this pattern."""
         return jax.ops.segment_sum(values * x[self.cols], self.rows, num_segments=self.n)
