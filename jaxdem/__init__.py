@@ -15,7 +15,7 @@ import jax
 
 jax.config.update("jax_enable_x64", True)
 
-from . import errors, geometry, models, solve  # noqa: E402
+from . import contact, errors, geometry, models, solve  # noqa: E402
 from .geometry import Packing, Wall, detect_contacts, platen, random_packing, triangular_packing  # noqa: E402
 from .models import SPFCParams, SPFCSystem, lattice_moduli, periodic_moduli, spfc_params, spfc_system  # noqa: E402
 from .solve import StaticSolution, solve_static  # noqa: E402

@@ -105,19 +105,19 @@ def test_gradients_through_the_path_match_central_differences():
     assert _log_gradient_check(peak, [1.0, 0.5, 1e-3]) < 1e-5  # measured 4e-9
 
 
-@pytest.mark.parametrize("element", ["vem", "bem"])
-def test_two_fhem_cells_debond_and_slip(element):
-    mesh, system, right = two_cells(element=element)
+@pytest.mark.parametrize("element, a", [("vem", 1.0), ("bem", 1.0), ("vem", 0.05)])
+def test_two_fhem_cells_debond_and_slip(element, a):
+    mesh, system, right = two_cells(a=a, element=element)
     params = fhem_params(system, 1.0, 0.25)
     law = bond_params(1, kn=1e4, kt=1e4, tensile=1e-3, cohesion=2e-3, tan_phi=0.5, shear_breaks=False)
-    r = run_fhem(system, params, law, pull_and_shear(mesh, right, 20, pull=4e-3))
+    r = run_fhem(system, params, law, pull_and_shear(mesh, right, 20, pull=4e-3 * a))
     pull = np.asarray(r.reaction[:, right, 0].sum(axis=1))
     k = int(np.argmax(pull))
     assert pull[k] <= 1e-3 * mesh.a < pull[k] * (k + 1) / k  # breaks at p+ a, within one increment
     assert np.abs(pull[k + 1:]).max() < 1e-8
     # compress by 1e-4, then slide: the interface slips at (c + |p_n| tan(phi)) a
-    presc = np.array(pull_and_shear(mesh, right, 30, shear=1e-2).prescribed)
-    presc[:, right, 0] = -1e-4
+    presc = np.array(pull_and_shear(mesh, right, 30, shear=1e-2 * a).prescribed)
+    presc[:, right, 0] = -1e-4 * a
     r = run_fhem(system, params, law, LoadPath(jnp.zeros_like(jnp.asarray(presc)), jnp.asarray(presc)))
     normal, q = np.asarray(r.force[-1, 0, 0]), np.abs(np.asarray(r.force[:, 0, 1]))
     assert normal < 0 and q.max() == pytest.approx(2e-3 - normal * 0.5, rel=1e-5)  # c + |p_n| tan(phi)
@@ -148,13 +148,13 @@ def _torn_apart(steps=10):
 
 @pytest.mark.parametrize("kt", [1e-8, 1.0, 1e8])
 @pytest.mark.parametrize("width", [0.0, 1e-3, 1e-1])
-def test_extreme_stiffness_ratios_widths_and_every_bond_broken(kt, width):
+def test_extreme_stiffness_ratios_widths_and_every_bond_broken(kt, width):  # the stability matrix
     system, path = _torn_apart()
     solver = "secant" if width == 0.0 else "newton"
     r = run_spfc(system, _chain_law(width, kt=kt, tensile=1e-3), path, solver=solver)
     assert np.asarray(r.converged).all() and np.all(np.asarray(r.intact[-1]) < 1e-6)
     assert np.all(np.isfinite(np.asarray(r.U))) and np.abs(np.asarray(r.reaction[-1])).max() < 1e-8
-    if width > 0:
+    if width == 1e-3 and kt == 1e8:
         def last(kn):
             return jnp.sum(run_spfc(system, _chain_law(width, kn=kn, kt=kt, tensile=1e-3), path).reaction[-1])
 

@@ -130,7 +130,7 @@ def fhem_contact_model(system, params, law: BondParams):
     model = ContactModel(b, system.spring_dofs, system.spring_length, system.free, system.pattern, values,
                          jnp.full(n_dof, system.a), jnp.full(n_dof, params.E * system.a), params.E,
                          jnp.asarray(system.a), f_const, None, (system.n_nodes, 2))
-    scaled = law.scaled(params.E * system.a, system.a)
+    scaled = law.scaled(params.E, system.a)  # tractions in units of E, jumps of a
     penalty = jnp.sum(scaled.kn * system.spring_length) / jnp.sum(system.spring_length)
     return model, eqx.tree_at(lambda p: p.residual, scaled, scaled.residual / penalty)
 
@@ -275,32 +275,38 @@ def _newton_with_fallback(model, tol, max_iter, u0, state, law, f):
     return jax.lax.cond(res <= tol, lambda _: (u, res, it), fallback, None)
 
 
-def _increment(model, tol, max_iter):
-    """The Newton increment as a function with an implicit (adjoint) gradient."""
+def _increment(tol, max_iter):
+    """The Newton increment ``(model, u0, state, law, f) -> (u, residual, iterations)``
+    with an implicit (adjoint) gradient: one transposed solve with the converged
+    tangent, then the vector-Jacobian product of ``R`` with respect to the inputs
+    (the model too: FHEM cell stiffnesses depend on ``nu``)."""
 
-    @jax.custom_vjp
-    def solve(u0, state, law, f):
-        return _newton_with_fallback(model, tol, max_iter, u0, state, law, f)
+    @eqx.filter_custom_vjp
+    def solve(inputs):
+        return _newton_with_fallback(inputs[0], tol, max_iter, *inputs[1:])
 
-    def fwd(u0, state, law, f):
-        out = _newton_with_fallback(model, tol, max_iter, u0, state, law, f)
-        return out, (out[0], u0, state, law, f)
+    @solve.def_fwd
+    def fwd(perturbed, inputs):
+        out = _newton_with_fallback(inputs[0], tol, max_iter, *inputs[1:])
+        return out, out[0]
 
-    def bwd(saved, cotangent):
-        u, u0, state, law, f = saved
-        u_bar = jnp.where(model.free, cotangent[0], 0.0)
+    @solve.def_bwd
+    def bwd(u, cotangent, perturbed, inputs):
+        model, u0, state, law, f = inputs
+        u_cot = cotangent[0]
+        u_bar = jnp.where(model.free, u_cot, 0.0)
         values = _reduced(model, _tangent(model, u, state, law))
         lam = linear_solve(model.pattern, values, u_bar, "direct", symmetric=False, transpose=True)
-        # the prescribed entries of u equal those of u0: their cotangent passes straight through
-        u0_bar = jnp.where(model.free, 0.0, cotangent[0])
-        _, vjp = jax.vjp(lambda s, p, g: jnp.where(model.free, _residual(model, u, s, p, g), 0.0), state, law, f)
-        s_bar, law_bar, f_bar = vjp(-lam)
-        # u's prescribed entries also enter R: the adjoint carries them into u0
-        _, vjp_u = jax.vjp(lambda v: jnp.where(model.free, _residual(model, v, state, law, f), 0.0), u)
-        u0_bar = u0_bar + jnp.where(model.free, 0.0, vjp_u(-lam)[0])
-        return u0_bar, s_bar, law_bar, f_bar
 
-    solve.defvjp(fwd, bwd)
+        def residual(m, v, s, p, g):  # u's prescribed entries are u0's
+            return jnp.where(m.free, _residual(m, jnp.where(m.free, u, v), s, p, g), 0.0)
+
+        _, vjp = eqx.filter_vjp(residual, model, u0, state, law, f)
+        m_bar, u0_bar, s_bar, law_bar, f_bar = vjp(-lam)
+        # the prescribed entries of u equal those of u0: their cotangent passes straight through
+        u0_bar = u0_bar + jnp.where(model.free, 0.0, u_cot)
+        return m_bar, u0_bar, s_bar, law_bar, f_bar
+
     return solve
 
 
@@ -376,7 +382,7 @@ def run_increments(model: ContactModel, law: BondParams, path: LoadPath, solver:
     nc = model.n_contacts
     state = ContactState.fresh(nc) if state is None else state
     state = ContactState(state.kappa, state.slip / model.length_unit)
-    newton = _increment(model, tol, max_iter)
+    newton = _increment(tol, max_iter)
 
     def step(carry, x):
         u, st, ok_so_far = carry
@@ -384,7 +390,7 @@ def run_increments(model: ContactModel, law: BondParams, path: LoadPath, solver:
         f = load.reshape(-1) / model.force_unit + model.f_const
         u0 = _predict(model, u, st, law, f, jnp.where(model.free, u, presc.reshape(-1) / model.dof_unit))
         if solver == "newton":
-            u1, res, it = newton(u0, st, law, f)
+            u1, res, it = newton((model, u0, st, law, f))
             during = st
         else:  # springs cut during the iterations stay cut
             u1, res, it, during = jax.lax.stop_gradient(_secant(model, tol, 10 * max_iter, omega, u0, st, law, f))
@@ -409,13 +415,17 @@ def run_increments(model: ContactModel, law: BondParams, path: LoadPath, solver:
     return IncrementalResult(U, F, reaction, intact, final, ok, it, res)
 
 
+@eqx.filter_jit
 def run_spfc(system, law: BondParams, path: LoadPath, eigen=None, body_force=None, **options) -> IncrementalResult:
-    """:func:`run_increments` of an SPFC system with the contact ``law`` in user units."""
+    """:func:`run_increments` of an SPFC system with the contact ``law`` in user units
+    (jitted: one compilation per structure serves every parameter value)."""
     model, scaled = spfc_contact_model(system, law, eigen, body_force)
     return run_increments(model, scaled, path, **options)
 
 
+@eqx.filter_jit
 def run_fhem(system, params, law: BondParams, path: LoadPath, **options) -> IncrementalResult:
-    """:func:`run_increments` of an FHEM assembly whose interfaces follow ``law`` (user units)."""
+    """:func:`run_increments` of an FHEM assembly whose interfaces follow ``law`` (user
+    units; jitted like :func:`run_spfc`)."""
     model, scaled = fhem_contact_model(system, params, law)
     return run_increments(model, scaled, path, **options)
