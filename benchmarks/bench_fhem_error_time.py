@@ -29,6 +29,8 @@ from jaxdem.solve.fhem_static import solve_fhem_static
 
 HERE = Path(__file__).parent
 sys.path.insert(0, str(HERE.parent / "tests"))
+sys.path.insert(0, str(HERE))
+from plots import loglog_curves  # noqa: E402
 from cantilever import E, HEIGHT, LENGTH, NU, TRACTION, cantilever_fem, cantilever_tip, fhem_cantilever  # noqa: E402
 
 
@@ -78,21 +80,9 @@ def main():
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / "fhem_error_time.json").write_text(json.dumps(
         {"benchmark": "fhem_cantilever_error_vs_time", "reference_tip": reference, "rows": rows}, indent=2))
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(figsize=(6, 4.2))
-    for method in ("fem-p2", "fhem-vem", "fhem-bem"):
-        pts = [(r["run_s"], r["error"]) for r in rows if r["method"] == method]
-        ax.loglog(*zip(*pts), "o-", label=method)
-    ax.set_xlabel("run time [s] (median, compile excluded)")
-    ax.set_ylabel("relative error of the tip deflection")
-    ax.set_title("Cantilever: error against run time")
-    ax.grid(True, which="both", alpha=0.3)
-    ax.legend()
-    fig.savefig(args.out / "fhem_error_time.png", dpi=120, bbox_inches="tight")
+    curves = {m: [(r["run_s"], r["error"]) for r in rows if r["method"] == m] for m in ("fem-p2", "fhem-vem", "fhem-bem")}
+    loglog_curves(curves, args.out / "fhem_error_time.png", "run time [s] (median, compile excluded)",
+                  "relative error of the tip deflection", "Cantilever: error against run time")
     print(f"wrote {args.out / 'fhem_error_time.json'} and fhem_error_time.png")
 
 

@@ -28,6 +28,8 @@ from jaxdem.solve.fhem_static import solve_fhem_static
 
 HERE = Path(__file__).parent
 sys.path.insert(0, str(HERE.parent / "tests"))
+sys.path.insert(0, str(HERE))
+from plots import loglog_curves  # noqa: E402
 from kirsch import S, fhem_kirsch, kirsch_fem  # noqa: E402
 
 
@@ -76,21 +78,10 @@ def main():
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / "fhem_kirsch.json").write_text(json.dumps({"benchmark": "fhem_kirsch_error_vs_time",
                                                            "scf_reference": scf_ref / S, "rows": rows}, indent=2))
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(figsize=(6, 4.2))
-    for method in ("fhem-vem", "fhem-bem", "fem-p2"):
-        pts = [(r["run_s"], r["error"]) for r in rows if r["method"] == method]
-        ax.loglog(*zip(*pts), "o-", label=method + (" (peak stress)" if method == "fem-p2" else " (ligament rms)"))
-    ax.set_xlabel("run time [s] (median, compile excluded)")
-    ax.set_ylabel("relative error")
-    ax.set_title("Kirsch plate: error against run time")
-    ax.grid(True, which="both", alpha=0.3)
-    ax.legend()
-    fig.savefig(args.out / "fhem_kirsch.png", dpi=120, bbox_inches="tight")
+    curves = {m + (" (peak stress)" if m == "fem-p2" else " (ligament rms)"):
+              [(r["run_s"], r["error"]) for r in rows if r["method"] == m] for m in ("fhem-vem", "fhem-bem", "fem-p2")}
+    loglog_curves(curves, args.out / "fhem_kirsch.png", "run time [s] (median, compile excluded)", "relative error",
+                  "Kirsch plate: error against run time")
     print(f"wrote {args.out / 'fhem_kirsch.json'} and fhem_kirsch.png")
 
 

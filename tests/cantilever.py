@@ -9,8 +9,8 @@ displacement of the free end.
 from __future__ import annotations
 
 import numpy as np
-from skfem import Basis, ElementTriP2, ElementVector, FacetBasis, LinearForm, MeshTri, asm, condense, solve
-from skfem.models.elasticity import lame_parameters, linear_elasticity
+from p2_elasticity import p2_elasticity
+from skfem import LinearForm, MeshTri, asm, condense, solve
 
 from jaxdem.geometry.honeycomb import honeycomb_rectangle
 from jaxdem.models.fhem import edge_nodes, fhem_params, fhem_system
@@ -50,11 +50,7 @@ def cantilever_fem(length, height, E, nu, traction, refine=4):
     """``(tip deflection, number of DOF)`` of :func:`cantilever_tip`."""
     mesh = MeshTri.init_tensor(np.linspace(0, length, int(8 * length / height) + 1),
                                np.linspace(0, height, 9)).refined(refine - 2)
-    element = ElementVector(ElementTriP2())
-    basis = Basis(mesh, element)
-    lam, mu = lame_parameters(E, nu)
-    K = asm(linear_elasticity(lam, mu), basis)
-    end = FacetBasis(mesh, element, facets=mesh.facets_satisfying(lambda x: np.isclose(x[0], length)))
+    basis, K, end, _ = p2_elasticity(mesh, E, nu, lambda x: np.isclose(x[0], length))
 
     @LinearForm
     def vertical(v, w):

@@ -12,10 +12,10 @@ ligament ``x = 0`` (its peak, ``3 S`` for the infinite plate, sits at ``(0, R)``
 from __future__ import annotations
 
 import numpy as np
-from skfem import (Basis, ElementTriDG, ElementTriP1, ElementTriP2, ElementVector, FacetBasis, LinearForm, MeshTri,
-                   asm, condense, solve)
+from p2_elasticity import p2_elasticity
+from skfem import ElementTriDG, ElementTriP1, LinearForm, MeshTri, asm, condense, solve
 from skfem.helpers import sym_grad
-from skfem.models.elasticity import lame_parameters, linear_elasticity, linear_stress
+from skfem.models.elasticity import linear_stress
 
 from jaxdem.geometry.honeycomb import honeycomb_rectangle
 from jaxdem.models.fhem import fhem_params, fhem_system
@@ -77,11 +77,7 @@ def kirsch_fem(width, height, points, half_length=0.0, refine=0):
     base = MeshTri.init_tensor(np.arange(ns + 1.0), np.arange(nt + 1.0))
     index = np.round(base.p).astype(int)
     mesh = MeshTri(xy[:, index[0], index[1]], base.t)
-    element = ElementVector(ElementTriP2())
-    basis = Basis(mesh, element)
-    lam, mu = lame_parameters(E, NU)
-    K = asm(linear_elasticity(lam, mu), basis)
-    right = FacetBasis(mesh, element, facets=mesh.facets_satisfying(lambda x: np.isclose(x[0], width)))
+    basis, K, right, (lam, mu) = p2_elasticity(mesh, E, NU, lambda x: np.isclose(x[0], width))
 
     @LinearForm
     def pull(v, w):

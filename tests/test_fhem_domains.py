@@ -12,7 +12,7 @@ from jaxdem.elements.segment_integrals import domain_moments
 from jaxdem.elements.vem_hexagon import _centroid
 from jaxdem.errors import FloatingBodyError, InvalidGeometryError, InvalidParameterError, RigidBodyModeError
 from jaxdem.geometry.honeycomb import honeycomb_mesh, honeycomb_rectangle
-from jaxdem.models.fhem import fhem_params, fhem_system
+from jaxdem.models.fhem import fhem_params, fhem_system, traction_loads
 from jaxdem.solve.fhem_static import solve_fhem, solve_fhem_static
 
 
@@ -211,9 +211,9 @@ def _block_error(dtype, alpha):
     fixed = np.zeros((mesh.edge_cell.size, 2), bool)
     fixed[side["left"], 0] = True
     fixed[side["left"][np.argmin(mesh.edge_mid[side["left"], 1])], 1] = True
-    load = np.zeros((mesh.edge_cell.size, 2))
-    load[side["right"], 0] = 1e-3 * mesh.edge_length[side["right"]]
     system = fhem_system(mesh, "vem", fixed=fixed, dtype=dtype)
+    load = traction_loads(system, side["right"], [1e-3, 0.0])
+    assert load.sum(axis=0) == pytest.approx([1e-3 * mesh.height, 0.0])
     sol = solve_fhem(system, fhem_params(system, 1.0, 0.25, alpha=alpha, load=load))
     strain = np.asarray(sol.displacement, dtype=np.float64)[side["right"], 0].mean() / mesh.width
     return 1e-3 / strain * (1 - 0.25**2) - 1.0

@@ -159,3 +159,24 @@ def test_extreme_stiffness_ratios_widths_and_every_bond_broken(kt, width):  # th
             return jnp.sum(run_spfc(system, _chain_law(width, kn=kn, kt=kt, tensile=1e-3), path).reaction[-1])
 
         assert np.isfinite(float(jax.grad(last)(1.0)))  # no NaN in the gradient of a torn assembly
+
+
+def test_eigenforces_act_on_the_strength():
+    system, path = chain(steps=21, stretch=4e-3)
+    prestress = jnp.array([[-0.5e-3, 0.0], [-0.5e-3, 0.0]])  # both springs pre-compressed by 0.5e-3
+    r = run_spfc(system, _chain_law(), path, eigen=prestress)
+    pull = np.asarray(r.reaction[:, 2, 0])
+    # N = k Delta + lambda: the pull force is shifted by lambda and the weak bond now breaks at
+    # a stretch of 2 (N+ - lambda) = 3e-3 instead of 2e-3
+    assert pull[5] == pytest.approx(0.5 * 1e-3 - 0.5e-3, abs=1e-12)
+    assert pull.max() == pytest.approx(1e-3, rel=1e-12) and int(np.argmax(pull)) == 15
+
+
+def test_float32_incremental_runs_are_refused_by_name():
+    import jaxdem as jd
+
+    system, path = chain()
+    single = jd.spfc_system(jd.detect_contacts(jd.Packing(np.array([[0.0, 0.0], [2.0, 0.0], [4.0, 0.0]]), np.ones(3))),
+                            fixed=np.asarray(~system.free).reshape(3, 3), dtype=jnp.float32)
+    with pytest.raises(ValueError, match="float64"):
+        run_spfc(single, _chain_law(), path)

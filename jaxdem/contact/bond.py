@@ -29,7 +29,9 @@ coal-seam brittle law (shear limit ``c``, no tension) is ``tensile = 0``,
 
 Smoothing widths are relative to the contact's strength scale
 ``max(N+, c)``, so ``width`` is unit-free; ``width = 0`` is the hard law of the
-paper, exactly.
+paper, exactly. A contact without strength (a platen: compression and friction
+only) smooths over the mean strength scale of the others, so that its friction is
+smoothed too.
 """
 
 from __future__ import annotations
@@ -50,7 +52,8 @@ class BondParams(eqx.Module):
     """Per-contact law parameters (user units; arrays ``(nc,)`` or scalars):
     stiffnesses ``kn``, ``kt``; ``tensile`` strength ``N+``; ``cohesion`` ``c``;
     ``tan_phi`` of the intact bond and ``tan_phi_r`` after failure; smoothing
-    ``width`` (relative, 0 = hard); ``residual`` tension stiffness; optional
+    ``width`` (relative, 0 = hard) and the force ``scale`` it refers to
+    (:func:`strength_scale`); ``residual`` tension stiffness; optional
     eq. (21) ``exponent`` and ``delta_ref``; optional eq. (20) ``k0``."""
 
     kn: Float[Array, "..."]
@@ -60,6 +63,7 @@ class BondParams(eqx.Module):
     tan_phi: Float[Array, "..."]
     tan_phi_r: Float[Array, "..."]
     width: Float[Array, ""]
+    scale: Float[Array, "..."]
     residual: Float[Array, ""] = RESIDUAL
     exponent: Float[Array, "..."] | None = None
     delta_ref: Float[Array, "..."] | None = None
@@ -76,7 +80,8 @@ class BondParams(eqx.Module):
 
         return BondParams(
             kn=self.kn / k, kt=self.kt / k, tensile=self.tensile / force, cohesion=self.cohesion / force,
-            tan_phi=self.tan_phi, tan_phi_r=self.tan_phi_r, width=self.width, residual=self.residual,
+            tan_phi=self.tan_phi, tan_phi_r=self.tan_phi_r, width=self.width, scale=self.scale / force,
+            residual=self.residual,
             exponent=self.exponent, delta_ref=opt(self.delta_ref, length), k0=opt(self.k0, force),
             shear_breaks=self.shear_breaks, cohesion_in_tension=self.cohesion_in_tension,
         )
@@ -101,13 +106,21 @@ def _ratio(x, y, floor):
     return jnp.where(ok, x / jnp.where(ok, y, 1.0), jnp.where(x > 0, 1e6, 0.0))
 
 
+def strength_scale(tensile, cohesion):
+    """``max(N+, c)`` per contact; the mean over the contacts that have one where it is 0."""
+    own = jnp.maximum(tensile, cohesion)
+    has = own > 0
+    mean = jnp.sum(jnp.where(has, own, 0.0)) / jnp.maximum(jnp.sum(has), 1)
+    return jnp.where(has, own, jnp.where(mean > 0, mean, 1.0))
+
+
 def failure_index(jump, state: ContactState, p: BondParams, eigen=None):
     """``f`` of step 2 (module docstring) and the trial forces ``N_e, Q_e``."""
     n_e = elastic_normal(jump[..., 0], p.kn, p.exponent, p.delta_ref)
     q_e = p.kt * (jump[..., 1] - state.slip)
     if eigen is not None:
         n_e, q_e = n_e + eigen[..., 0], q_e + eigen[..., 1]
-    scale = jnp.maximum(p.tensile, p.cohesion)
+    scale = p.scale
     w = p.width * scale
     floor = 1e-9 * scale
     index = _ratio(n_e, p.tensile, floor)
@@ -172,6 +185,8 @@ def bond_params(n: int, kn, kt, tensile, cohesion, tan_phi=0.0, tan_phi_r=None, 
     def arr(v):
         return None if v is None else jnp.broadcast_to(jnp.asarray(v, dtype), (n,))
 
-    return BondParams(**{k: arr(v) for k, v in values.items()}, width=jnp.asarray(width, dtype),
+    arrays = {k: arr(v) for k, v in values.items()}
+    return BondParams(**arrays, width=jnp.asarray(width, dtype), scale=strength_scale(arrays["tensile"],
+                                                                                       arrays["cohesion"]),
                       residual=jnp.asarray(residual, dtype), exponent=arr(exponent), delta_ref=arr(delta_ref),
                       k0=arr(k0), shear_breaks=shear_breaks, cohesion_in_tension=cohesion_in_tension)

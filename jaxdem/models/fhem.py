@@ -177,6 +177,16 @@ def edge_nodes(edges, n: int = 1) -> np.ndarray:
     return (np.asarray(edges)[:, None] * n + np.arange(n)).ravel()
 
 
+def traction_loads(system: FHEMSystem, edges, traction) -> np.ndarray:
+    """Nodal forces ``(n_nodes, 2)`` of a uniform ``traction`` ``(2,)`` (force per length, user
+    units) on the mesh ``edges`` (e.g. ``mesh.external[mesh.face == "right"]``); add them
+    to ``load``."""
+    nodes = edge_nodes(edges, system.per_edge)
+    out = np.zeros((system.n_nodes, 2))
+    out[nodes] = np.asarray(traction, dtype=np.float64) * (np.asarray(system.node_length)[nodes] * system.a)[:, None]
+    return out
+
+
 def _node_positions(mesh: PolygonMesh, cell: int, n: int) -> np.ndarray:
     """Midpoints of the ``n`` boundary elements of every edge of ``cell``, user units."""
     v = mesh.cells[cell] * mesh.a + mesh.centres[cell]
