@@ -221,6 +221,7 @@ def _per_contact(law: BondParams):
     return jax.tree_util.tree_map(lambda v: jnp.broadcast_to(v, (n,)), law)
 
 
+FIRST_ATTEMPT = 12  # Newton iterations before the secant fallback takes over
 MAX_INCREMENT = 0.1  # largest free-DOF change per increment (mean radii, radians): beyond it, a collapse
 REGULARISER = 1e-10  # added to the free diagonal, relative to its largest entry
 
@@ -264,8 +265,9 @@ def _newton(model, tol, max_iter, u0, state, law, f):
 
 def _newton_with_fallback(model, tol, max_iter, u0, state, law, f):
     """Newton; where it stalls (a steep smoothed softening, w << increment), the secant
-    iteration crosses the jump and Newton polishes its answer."""
-    u, res, it = _newton(model, tol, max_iter, u0, state, law, f)
+    iteration crosses the jump and Newton polishes its answer. The first attempt gets
+    at most ``FIRST_ATTEMPT`` iterations: converging increments need 1-3."""
+    u, res, it = _newton(model, tol, min(max_iter, FIRST_ATTEMPT), u0, state, law, f)
 
     def fallback(_):
         across, _, n_secant, _ = _secant(model, tol, 10 * max_iter, 1.0, u0, state, law, f)
