@@ -1,0 +1,48 @@
+"""``python -m calibration fit CONFIG.toml --out DIR [--resume]``: fit, then write the
+report (``report.md``), the numbers (``result.json``) and the loss and parameter
+histories (``history.png``) to ``DIR``; the checkpoint ``DIR/checkpoint.eqx`` lets a
+killed run continue with ``--resume``."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+
+def main(argv=None) -> int:
+    """The command line (module docstring); returns the exit status."""
+    parser = argparse.ArgumentParser(prog="python -m calibration", description=__doc__.split("\n")[0])
+    sub = parser.add_subparsers(dest="command", required=True)
+    run = sub.add_parser("fit", help="fit the parameters of a configuration to its lab data")
+    run.add_argument("config", type=Path)
+    run.add_argument("--out", type=Path, default=Path("out/fit"))
+    run.add_argument("--resume", action="store_true", help="continue from DIR/checkpoint.eqx")
+    args = parser.parse_args(argv)
+
+    from jaxdem.errors import JaxdemError
+
+    from .config import load_config
+    from .fit import fit
+    from .report import write_report
+
+    try:
+        problem = load_config(args.config)
+    except JaxdemError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    args.out.mkdir(parents=True, exist_ok=True)
+    result = fit(problem.residuals, problem.parameters, method=problem.method, max_steps=problem.max_steps,
+                 checkpoint=args.out / "checkpoint.eqx", resume=args.resume)
+    write_report(result, problem, args.out)
+    print(result.message)
+    print(result.table())
+    (args.out / "result.json").write_text(json.dumps(
+        {"values": result.values, "std": result.std, "steps": result.steps, "evaluations": result.evaluations,
+         "reached": result.reached, "message": result.message, "targets": problem.targets}, indent=2))
+    return 0 if result.reached else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
