@@ -9,20 +9,16 @@ increment solves the nonlinear equilibrium
 with the contact jumps ``B_c u`` and weights ``w_c`` of a :class:`ContactModel`:
 SPFC (eq. 19; ``B`` of eq. 17a, no linear part) or FHEM (the cells' stiffness as
 ``K_lin``, the interface springs of eq. 6 carrying the law's tractions, ``w`` the
-edge length),
-
-from the previous state, then updates the history (damage, slip) at the
-converged state; :func:`jax.lax.scan` chains the increments.
-
-Two solvers:
-
-Every increment starts from a tangent predictor (:func:`_predict`). Then:
+edge length). Each increment starts from the previous state, solves, then updates
+the history (damage, slip) at the converged state; :func:`jax.lax.scan` chains
+the increments. Every increment starts from a tangent predictor
+(:func:`_predict`); then one of two solvers:
 
 - ``"newton"`` (smoothed laws, differentiable): Newton's method on the sparse
   consistent tangent ``sum_c B_c^T (dF/dDelta)_c B_c`` (non-symmetric with
   friction: KLU), with a backtracking line search on ``|R|``; where it stalls, the
-  secant iteration below crosses the jump and Newton polishes. The increment is a
-  ``jax.custom_vjp``: its gradient is the implicit-function adjoint, one
+  secant iteration below crosses the jump and Newton polishes. The increment is an
+  ``equinox.filter_custom_vjp``: its gradient is the implicit-function adjoint, one
   transposed solve with the converged tangent, never the unrolled iterations.
 - ``"secant"`` (the paper's method, for the hard laws): solve with the secant
   stiffness ``F / Delta`` of every spring, over-relaxed by ``omega``; springs cut
@@ -33,21 +29,21 @@ Every increment starts from a tangent predictor (:func:`_predict`). Then:
 Loss of equilibrium (load control past the peak, snap-back, an assembly that has
 fallen apart) shows as an increment that does not converge, or that balances
 only through the residual stiffness of cut springs, which moves a free DOF by more
-than ``MAX_INCREMENT`` mean radii (or radians) in one increment, far outside the
+than ``MAX_INCREMENT`` (in mean radii or cell sides, or radians) in one increment, far outside the
 small-displacement theory of eq. (17a): the run keeps the last converged state for all
 later increments, and :class:`IncrementalResult` reports ``converged`` per
 increment, the first failed increment and the peak reaction, never NaN.
 
-Units: the solve runs in units of the mean disk radius and ``k_ref`` (mean
-``k_n``), as the linear solve does.
+Units: SPFC runs in units of the mean disk radius and ``k_ref`` (mean ``k_n``),
+FHEM in units of ``a`` and ``E``, as the linear solves do.
 """
 
 from __future__ import annotations
 
 import equinox as eqx
 import jax
-import numpy as np
 import jax.numpy as jnp
+import numpy as np
 from jaxtyping import Array, Bool, Float, Int
 
 from ..contact.bond import BondParams, ContactState, bond_law, intact_fraction
@@ -56,6 +52,9 @@ from .sparse import SparsePattern
 from .static import constrained_solve
 
 LINE_SEARCH = 2.0 ** -np.arange(8.0)  # step lengths tried by Newton's line search
+FIRST_ATTEMPT = 12  # Newton iterations before the secant fallback takes over
+MAX_INCREMENT = 0.1  # largest free-DOF change per increment (mean radii, radians): beyond it, a collapse
+REGULARISER = 1e-10  # added to the free diagonal, relative to its largest entry
 
 
 class ContactModel(eqx.Module):
@@ -219,11 +218,6 @@ def _per_contact(law: BondParams):
     """``law`` with scalars broadcast so that ``vmap`` runs over contacts."""
     n = law.kn.shape[0]
     return jax.tree_util.tree_map(lambda v: jnp.broadcast_to(v, (n,)), law)
-
-
-FIRST_ATTEMPT = 12  # Newton iterations before the secant fallback takes over
-MAX_INCREMENT = 0.1  # largest free-DOF change per increment (mean radii, radians): beyond it, a collapse
-REGULARISER = 1e-10  # added to the free diagonal, relative to its largest entry
 
 
 def _reduced(model, values):
