@@ -86,7 +86,7 @@ def _save(path: Path, tree, history):
 
 def fit(residuals, parameters: ParameterSet, method: str = "levenberg_marquardt", max_steps: int = 100,
         tol: float = 1e-12, gtol: float = 1e-10, learning_rate: float = 0.05, checkpoint=None, resume: bool = False,
-        stated_uncertainty: bool = True, reach: float = 1.0, progress: bool = True, stop_after: int | None = None
+        stated_uncertainty: bool = True, reach: float = 3.0, progress: bool = True, stop_after: int | None = None
         ) -> FitResult:
     """Fit ``parameters`` so that ``residuals(values)`` vanishes (module docstring).
 
@@ -99,7 +99,8 @@ def fit(residuals, parameters: ParameterSet, method: str = "levenberg_marquardt"
     - `learning_rate`: Adam only.
     - `checkpoint`: file path for checkpoints (none if ``None``); `resume`: continue from it.
     - `stated_uncertainty`: residuals are already divided by their uncertainties.
-    - `reach`: the targets count as reached when the rms scaled residual is below it.
+    - `reach`: the targets count as reached when the rms scaled residual is below it
+      (3: consistent with the stated uncertainties).
     - `stop_after`: stop after this many steps of this call (to test resuming).
 
     **Returns:** a :class:`FitResult`.
@@ -126,8 +127,11 @@ def fit(residuals, parameters: ParameterSet, method: str = "levenberg_marquardt"
             converged = True
             break
         if method == "levenberg_marquardt":
-            z, state, value, grad, n = _lm_step(r_jit, jac, loss_and_grad, z, state, value)
+            z, state, value, grad, n, improved = _lm_step(r_jit, jac, loss_and_grad, z, state, value)
             evaluations[0] += n
+            if not improved:  # no damping finds a decrease: a minimum to round-off (or to the noise)
+                converged = True
+                break
         elif method == "lbfgs":
             updates, state = update(grad, state, z, value)
             z = optax.apply_updates(z, updates)
@@ -187,7 +191,8 @@ def _optimiser(loss, method, learning_rate):
 
 def _lm_step(r_jit, jac, loss_and_grad, z, lam, value):
     """One accepted Levenberg-Marquardt step (up to 20 damping increases), each step
-    clipped to ``MAX_STEP`` in the unconstrained parameters (a trust region)."""
+    clipped to ``MAX_STEP`` in the unconstrained parameters (a trust region). The last
+    value says whether a decrease was found."""
     r, J = r_jit(z), jac(z)
     A, g = J.T @ J, J.T @ r
     n = 1
@@ -197,10 +202,12 @@ def _lm_step(r_jit, jac, loss_and_grad, z, lam, value):
         trial, tgrad = loss_and_grad(z + dz)
         n += 1
         if jnp.isfinite(trial) and trial < value:
-            return z + dz, jnp.maximum(lam / 10.0, 1e-12), trial, tgrad, n
+            return z + dz, jnp.maximum(lam / 10.0, 1e-12), trial, tgrad, n, True
         lam = lam * 4.0
+        if float(jnp.max(jnp.abs(dz))) < 1e-14:
+            break
     value, grad = loss_and_grad(z)
-    return z, lam, value, grad, n
+    return z, lam, value, grad, n, False
 
 
 def _report(parameters, z, r_jit, jac, steps, evaluations, converged, stated, reach, history):

@@ -107,3 +107,32 @@ def brazilian_test(across: int = 11, width: float = 0.01):
         return 2.0 * (-result.reaction[1, -1, 1]) / (stretch * jnp.pi * diameter)
 
     return run
+
+
+def gauge_test(nx: int = 8, ny: int = 6, gauges=None, squeeze: float = 1e-3):
+    """A scaled model with displacement gauges: a lattice block (radius 1) on a fixed floor,
+    pressed by a platen moved down by ``squeeze`` and sheared sideways by ``squeeze / 2``
+    (so that both springs matter). Returns ``(run, gauges)``: ``run(kn, kt)`` gives the
+    ``(u_x, u_y)`` of the gauge disks, flattened, then the platen's load cell
+    ``(F_x, F_y)``, from one linear static solve. Under displacement control the
+    displacements alone depend on ``k_t / k_n`` only: the load cell fixes the scale."""
+    import numpy as np
+
+    from jaxdem.solve.static import solve_static
+
+    packing = jd.triangular_packing(nx, ny)
+    topology = jd.detect_contacts(packing, [jd.platen(packing, "bottom"), jd.platen(packing, "top")])
+    system = jd.spfc_system(topology)
+    if gauges is None:  # disks along the middle row and one column
+        y, x = packing.x[:, 1], packing.x[:, 0]
+        mid = np.flatnonzero(np.abs(y - np.median(y)) < 0.5)
+        gauges = np.concatenate([mid[:: max(1, mid.size // 4)], np.argsort(np.abs(x - np.median(x)))[:3]])
+    gauges = np.unique(np.asarray(gauges))
+    prescribed = np.zeros((system.n_bodies, system.dpb))
+    prescribed[-1, :2] = [0.5 * squeeze, -squeeze]
+
+    def run(kn, kt):
+        solution = solve_static(system, jd.spfc_params(system, kn, kt, prescribed=prescribed))
+        return jnp.concatenate([solution.displacement[gauges, :2].reshape(-1), solution.reaction[-1, :2]])
+
+    return run, gauges
