@@ -49,7 +49,7 @@ from jaxtyping import Array, Bool, Float, Int
 from ..contact.bond import BondParams, ContactState, bond_law, intact_fraction
 from .linear import linear_solve
 from .sparse import SparsePattern
-from .static import constrained_solve
+from .static import constrained_solve, reduce_to_free
 
 LINE_SEARCH = 2.0 ** -np.arange(8.0)  # step lengths tried by Newton's line search
 FIRST_ATTEMPT = 12  # Newton iterations before the secant fallback takes over
@@ -224,12 +224,9 @@ def _reduced(model, values):
     """Free-free block with unit pivots on prescribed DOFs, and a tiny diagonal shift
     (``REGULARISER``) so that a singular tangent at a limit point (a peak under load
     control) gives a failed increment, not a failed factorisation."""
-    free = model.free
-    keep = free[model.pattern.rows] & free[model.pattern.cols]
     diag = jnp.abs(values[model.pattern.diag])
-    shift = REGULARISER * jnp.max(jnp.where(free, diag, 0.0))
-    pivot = jnp.zeros_like(values).at[model.pattern.diag].set(jnp.where(free, shift, 1.0))
-    return jnp.where(keep, values, 0.0) + pivot
+    shift = REGULARISER * jnp.max(jnp.where(model.free, diag, 0.0))
+    return reduce_to_free(model.pattern, values, model.free, shift)
 
 
 def _norm_free(model, r):

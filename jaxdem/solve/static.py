@@ -53,18 +53,24 @@ class StaticSolution(eqx.Module):
     residual: Float[Array, ""]
 
 
+def reduce_to_free(pattern, values, free, shift=0.0):
+    """The free-free block of ``K`` in the fixed pattern: prescribed rows and columns are
+    zeroed and get a unit pivot; ``shift`` is added to the free diagonal."""
+    keep = free[pattern.rows] & free[pattern.cols]
+    pivot = jnp.zeros_like(values).at[pattern.diag].set(jnp.where(free, shift, 1.0))
+    return jnp.where(keep, values, 0.0) + pivot
+
+
 def constrained_solve(pattern, values, load, free, u_presc, method="auto", maxiter=None, symmetric=True):
     """Solve ``K u = load`` on the free DOFs with ``u = u_presc`` on the others.
 
-    Prescribed rows and columns stay in the fixed pattern: their couplings move to
-    the right-hand side and they get a unit pivot. Returns ``u`` and the coupling
+    Prescribed rows and columns stay in the fixed pattern (:func:`reduce_to_free`):
+    their couplings move to the right-hand side. Returns ``u`` and the coupling
     forces ``K u_presc`` (the forces the prescribed motion alone would cause).
     """
-    keep = free[pattern.rows] & free[pattern.cols]
-    pivot = jnp.zeros_like(values).at[pattern.diag].set(jnp.where(free, 0.0, 1.0))
     coupling = pattern.matvec(values, u_presc)
     rhs = jnp.where(free, load - coupling, u_presc)
-    reduced = jnp.where(keep, values, 0.0) + pivot
+    reduced = reduce_to_free(pattern, values, free)
     return linear_solve(pattern, reduced, rhs, method, maxiter=maxiter, symmetric=symmetric), coupling
 
 
