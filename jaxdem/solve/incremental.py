@@ -182,13 +182,15 @@ def _forces(model, u, state, law):
     return F * (model.weight > 0)[:, None], new
 
 
-def _residual(model, u, state, law, f):
-    F, _ = _forces(model, u, state, law)
+def _internal(model, u, F):
+    """Internal forces ``K_lin u + sum_c w_c B_c^T F_c`` (scaled)."""
     per_dof = jnp.einsum("cra,cr->ca", model.b, F * model.weight[:, None])
-    r = jax.ops.segment_sum(per_dof.reshape(-1), model.dofs.reshape(-1), num_segments=model.n_dof) - f
-    if model.linear is not None:
-        r = r + model.pattern.matvec(model.linear, u)
-    return r
+    r = jax.ops.segment_sum(per_dof.reshape(-1), model.dofs.reshape(-1), num_segments=model.n_dof)
+    return r if model.linear is None else r + model.pattern.matvec(model.linear, u)
+
+
+def _residual(model, u, state, law, f):
+    return _internal(model, u, _forces(model, u, state, law)[0]) - f
 
 
 def _relative(model, r, f, u):
@@ -213,7 +215,7 @@ def _assemble(model, blocks):
 def _tangent(model, u, state, law):
     D = jax.vmap(jax.jacfwd(lambda j, s, p, e: bond_law(j, s, p, e)[0]), in_axes=(0, 0, 0, 0))(
         _jumps(model, u), state, _per_contact(law), model.eigen)
-    return _assemble(model, _contact_blocks(model, D * (model.weight > 0)[:, None, None]))
+    return _assemble(model, _contact_blocks(model, D))  # padding slots have weight 0
 def _per_contact(law: BondParams):
     """``law`` with scalars broadcast so that ``vmap`` runs over contacts."""
     n = law.kn.shape[0]
@@ -237,20 +239,20 @@ def _newton(model, tol, max_iter, u0, state, law, f):
     """Newton with line search from ``u0`` (prescribed entries already set)."""
 
     def body(carry):
-        u, _, it = carry
-        r = _residual(model, u, state, law, f)
+        u, r, _, it = carry
         values = _reduced(model, _tangent(model, u, state, law))
         du = linear_solve(model.pattern, values, jnp.where(model.free, -r, 0.0), "direct", symmetric=False)
         trial = jax.vmap(lambda a: _norm_free(model, _residual(model, u + a * du, state, law, f)))(LINE_SEARCH)
         u = u + jnp.asarray(LINE_SEARCH)[jnp.argmin(trial)] * du
-        return u, _relative(model, _residual(model, u, state, law, f), f, u), it + 1
+        r = _residual(model, u, state, law, f)
+        return u, r, _relative(model, r, f, u), it + 1
 
     def cond(carry):
-        _, res, it = carry
+        _, _, res, it = carry
         return (res > tol) & (it < max_iter) & jnp.isfinite(res)
 
-    r0 = _relative(model, _residual(model, u0, state, law, f), f, u0)
-    u, res, it = jax.lax.while_loop(cond, body, (u0, r0, 0))
+    r0 = _residual(model, u0, state, law, f)
+    u, _, res, it = jax.lax.while_loop(cond, body, (u0, r0, _relative(model, r0, f, u0), 0))
     return u, res, it
 
 
@@ -395,8 +397,8 @@ def run_increments(model: ContactModel, law: BondParams, path: LoadPath, solver:
         during = jax.tree_util.tree_map(lambda a, b: jnp.where(ok, a, b), during, st)
         F, st1 = _forces(model, u_out, during, law)
         st_out = jax.tree_util.tree_map(lambda a, b: jnp.where(ok, a, b), st1, st)
-        r = _residual(model, u_out, during, law, f)
-        reaction = (jnp.where(model.free, 0.0, r + f) * model.force_unit).reshape(model.shape)
+        internal = _internal(model, u_out, F)
+        reaction = (jnp.where(model.free, 0.0, internal) * model.force_unit).reshape(model.shape)
         out = ((u_out * model.dof_unit).reshape(model.shape), F * model.contact_unit, reaction,
                intact_fraction(st_out.kappa, law.width), ok, it, res)
         return (u_out, st_out, ok), out
