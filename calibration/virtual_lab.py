@@ -29,18 +29,11 @@ def lattice_elastic_test(topology):
     return run
 
 
-def _bond_law(topology, kn, kt, tensile, cohesion, tan_phi, width):
-    """Bonded disk-disk contacts; disk-platen contacts compression and friction only."""
-    from jaxdem.contact import bond_params
-
-    wall = jnp.asarray(topology.is_wall_contact)
-    return bond_params(topology.n_contacts, kn=kn, kt=kt, tensile=jnp.where(wall, 0.0, tensile),
-                       cohesion=jnp.where(wall, 0.0, cohesion), tan_phi=tan_phi, width=width, shear_breaks=True)
-
-
 def _platen_run(packing, steps, squeeze, width):
-    """``run(kn, kt, tensile, cohesion, tan_phi) -> IncrementalResult`` of ``packing`` between a
-    fixed bottom and a top platen moved down by ``squeeze`` in ``steps`` increments."""
+    """``(run, topology)``: ``run(kn, kt, tensile, cohesion, tan_phi) -> IncrementalResult``
+    of ``packing`` between a fixed bottom and a top platen moved down by ``squeeze`` in
+    ``steps`` increments; bonds break in tension or shear, platens only press and rub."""
+    from jaxdem.contact import bonded_with_walls
     from jaxdem.solve.incremental import LoadPath, run_spfc
 
     topology = jd.detect_contacts(packing, [jd.platen(packing, "bottom"), jd.platen(packing, "top")])
@@ -49,9 +42,11 @@ def _platen_run(packing, steps, squeeze, width):
     path = LoadPath(jnp.zeros_like(presc), presc)
 
     def run(kn, kt, tensile, cohesion, tan_phi):
-        return run_spfc(system, _bond_law(topology, kn, kt, tensile, cohesion, tan_phi, width), path)
+        law = bonded_with_walls(topology, tensile, cohesion, kn=kn, kt=kt, tan_phi=tan_phi, width=width,
+                                shear_breaks=True)
+        return run_spfc(system, law, path)
 
-    return run
+    return run, topology
 
 
 def uniaxial_test(nx: int = 10, ny: int = 12, steps: int = 40, strain: float = 0.02, width: float = 0.01):
@@ -61,7 +56,7 @@ def uniaxial_test(nx: int = 10, ny: int = 12, steps: int = 40, strain: float = 0
     packing = jd.triangular_packing(nx, ny)
     height = float(packing.x[:, 1].max() - packing.x[:, 1].min() + 2.0)
     span = float(packing.x[:, 0].max() - packing.x[:, 0].min() + 2.0)
-    platen = _platen_run(packing, steps, strain * height, width)
+    platen, _ = _platen_run(packing, steps, strain * height, width)
 
     def run(kn, kt, tensile, cohesion, tan_phi):
         result = platen(kn, kt, tensile, cohesion, tan_phi)
@@ -71,34 +66,19 @@ def uniaxial_test(nx: int = 10, ny: int = 12, steps: int = 40, strain: float = 0
     return run
 
 
-def lattice_disc(across: int) -> "jd.Packing":
-    """A triangular-lattice disc of ``across`` disks (radius 1), flattened where it meets
-    the platens (loading arcs of 2 x 20 degrees), centred at the origin."""
-    import numpy as np
-
-    lattice = jd.triangular_packing(across + 4, across + 4)
-    row = np.round(lattice.x[:, 1] / np.sqrt(3.0))
-    centre = np.array([lattice.x[:, 0].mean(), np.sqrt(3.0) * np.round(row.mean())])
-    rel = lattice.x - centre
-    keep = (np.linalg.norm(rel, axis=1) <= across - 1.0 + 1e-9) & (
-        np.abs(rel[:, 1]) <= (across - 1.0) * np.cos(0.35) + 1e-9)
-    return jd.Packing(rel[keep], lattice.r[keep])
-
-
 def brazilian_test(across: int = 11, width: float = 0.01):
-    """The flattened lattice Brazilian disc (:func:`lattice_disc`) between platens.
+    """The flattened lattice Brazilian disc (:func:`jaxdem.geometry.lattice_disc`) between platens.
 
     Returns ``run(kn, kt, tensile, cohesion, tan_phi) -> BTS``, the tensile strength
     ``2 P / (pi D)`` at the first tensile crack. Up to the first crack the response is
     linear, so the platen load that brings the most stretched bond to its tensile
     strength is ``P_1 / max(N_1 / N+)`` from one small elastic increment: exact and
-    smooth in the parameters (shear failures near the platens do not count). The peak load over a longer path is no
-    strength measure here: a lattice of shear-plastic bonds keeps taking load after the
-    first crack (``tests/test_fracture.py``).
+    smooth in the parameters (shear failures near the platens do not count). The peak
+    load over a longer path is no strength measure here: a lattice of shear-plastic bonds
+    keeps taking load after the first crack (``tests/test_fracture.py``).
     """
-    packing = lattice_disc(across)
-    platen = _platen_run(packing, 2, 1e-4 * across, width)
-    bonded = ~jd.detect_contacts(packing, [jd.platen(packing, "bottom"), jd.platen(packing, "top")]).is_wall_contact
+    platen, topology = _platen_run(jd.geometry.lattice_disc(across), 2, 1e-4 * across, width)
+    bonded = ~topology.is_wall_contact
     diameter = 2.0 * across
 
     def run(kn, kt, tensile, cohesion, tan_phi):

@@ -8,20 +8,15 @@ import jax.numpy as jnp
 import numpy as np
 
 import jaxdem as jd
-from jaxdem.contact import bond_params
+from jaxdem.contact import bond_params, bonded_with_walls
 from jaxdem.solve.incremental import LoadPath
 
 BOND = dict(kn=1.0, kt=0.5, tensile=1e-3, cohesion=1e-2, tan_phi=0.5, tan_phi_r=0.5)
 
 
 def _bonds(topo, width, **kw):
-    """Bonded disk-disk contacts; wall contacts carry compression and friction only."""
-    options = dict(BOND, **kw)
-    wall = topo.is_wall_contact
-    tensile = np.where(wall, 0.0, options.pop("tensile"))
-    cohesion = np.where(wall, 0.0, options.pop("cohesion"))
-    return bond_params(topo.n_contacts, tensile=tensile, cohesion=cohesion, width=width, shear_breaks=False,
-                       **options)
+    """Bonded disk-disk contacts, shear-plastic; wall contacts carry compression and friction only."""
+    return bonded_with_walls(topo, **dict(BOND, **kw), width=width, shear_breaks=False)
 
 
 def _platen_path(system, steps, squeeze, body):
@@ -35,13 +30,7 @@ def spfc_brazilian(across=11, steps=30, squeeze=None, width=0.0):
     bottom and a descending top platen, flattened where it meets them (a loading arc of
     about 2 x 20 degrees, so that every size loads several disks, not one or two).
     Returns ``(system, law, path, points, diameter)``."""
-    n = across + 4
-    lattice = jd.triangular_packing(n, n)
-    row = np.round(lattice.x[:, 1] / np.sqrt(3.0))
-    centre = np.array([lattice.x[:, 0].mean(), np.sqrt(3.0) * np.round(row.mean())])
-    rel = lattice.x - centre
-    keep = (np.linalg.norm(rel, axis=1) <= across - 1.0 + 1e-9) & (np.abs(rel[:, 1]) <= (across - 1.0) * np.cos(0.35) + 1e-9)
-    packing = jd.Packing(lattice.x[keep] - centre, lattice.r[keep])
+    packing = jd.geometry.lattice_disc(across)
     topo = jd.detect_contacts(packing, [jd.platen(packing, "bottom"), jd.platen(packing, "top")])
     system = jd.spfc_system(topo)
     squeeze = 4e-3 * across if squeeze is None else squeeze

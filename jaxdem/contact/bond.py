@@ -190,3 +190,12 @@ def bond_params(n: int, kn, kt, tensile, cohesion, tan_phi=0.0, tan_phi_r=None, 
                                                                                        arrays["cohesion"]),
                       residual=jnp.asarray(residual, dtype), exponent=arr(exponent), delta_ref=arr(delta_ref),
                       k0=arr(k0), shear_breaks=shear_breaks, cohesion_in_tension=cohesion_in_tension)
+
+
+def bonded_with_walls(topology, tensile, cohesion, **options) -> BondParams:
+    """:func:`bond_params` for the contacts of ``topology``: disk-disk contacts bonded with
+    ``tensile`` and ``cohesion``; disk-wall contacts (platens) carry compression and
+    friction only (no tensile strength, no cohesion)."""
+    wall = jnp.asarray(topology.is_wall_contact)
+    return bond_params(topology.n_contacts, tensile=jnp.where(wall, 0.0, tensile),
+                       cohesion=jnp.where(wall, 0.0, cohesion), **options)

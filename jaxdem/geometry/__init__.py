@@ -6,13 +6,13 @@ and produces fixed-shape arrays (see :class:`ContactTopology`).
 
 from .contacts import ContactTopology, detect_contacts
 from .io import read_csv, read_yade, write_csv
-from .lattice import triangular_packing, triangular_periodic_cell
+from .lattice import lattice_disc, triangular_packing, triangular_periodic_cell
 from .packing import Packing
 from .random_packing import random_packing, remove_floating
 from .walls import Wall, platen
 
 __all__ = [
-    "ContactTopology", "Packing", "Wall", "detect_contacts", "platen", "random_packing",
+    "ContactTopology", "Packing", "Wall", "detect_contacts", "lattice_disc", "platen", "random_packing",
     "read_csv", "read_yade", "remove_floating", "triangular_packing",
     "triangular_periodic_cell", "write_csv",
 ]

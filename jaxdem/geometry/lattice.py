@@ -52,3 +52,17 @@ def triangular_periodic_cell(nx: int, ny: int, radius: float = 1.0) -> tuple[Pac
     packing = triangular_packing(nx, ny, radius, origin=(radius / 2.0, np.sqrt(3.0) * radius / 2.0))
     cell = np.array([2.0 * radius * nx, np.sqrt(3.0) * radius * ny])
     return packing, cell
+
+
+def lattice_disc(across: int, flat: float = 0.35) -> Packing:
+    """A disc of diameter about ``across`` disks cut from the triangular lattice (radius 1),
+    centred at the origin, flattened at top and bottom where its surface makes the angle
+    ``flat`` (radians) with the vertical axis: platens then load several disks (a loading
+    arc of ``2 flat``), not one or two, at every size (the Brazilian test)."""
+    lattice = triangular_packing(across + 4, across + 4)
+    row = np.round(lattice.x[:, 1] / np.sqrt(3.0))
+    centre = np.array([lattice.x[:, 0].mean(), np.sqrt(3.0) * np.round(row.mean())])
+    rel = lattice.x - centre
+    keep = (np.linalg.norm(rel, axis=1) <= across - 1.0 + 1e-9) & (
+        np.abs(rel[:, 1]) <= (across - 1.0) * np.cos(flat) + 1e-9)
+    return Packing(rel[keep], lattice.r[keep])
