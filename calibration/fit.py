@@ -107,7 +107,7 @@ def fit(residuals, parameters: ParameterSet, method: str = "levenberg_marquardt"
     """
     if method not in METHODS:
         raise ValueError(f"method must be one of {METHODS}, got {method!r}")
-    evaluations = [0]
+    evaluations = 0
     loss, loss_and_grad, jac, r_jit = _compiled(residuals, parameters)
     z = parameters.initial()
     opt, update = _optimiser(loss, method, learning_rate)
@@ -119,7 +119,7 @@ def fit(residuals, parameters: ParameterSet, method: str = "levenberg_marquardt"
         step = int(step)
         history = json.loads(path.with_suffix(".json").read_text())
     value, grad = loss_and_grad(z)
-    evaluations[0] += 1
+    evaluations += 1
     bar = tqdm(total=max_steps, initial=step, disable=not progress, desc=f"fit ({method})")
     converged, done_here = False, 0
     while step < max_steps:
@@ -128,7 +128,7 @@ def fit(residuals, parameters: ParameterSet, method: str = "levenberg_marquardt"
             break
         if method == "levenberg_marquardt":
             z, state, value, grad, n, improved = _lm_step(r_jit, jac, loss_and_grad, z, state, value)
-            evaluations[0] += n
+            evaluations += n
             if not improved:  # no damping finds a decrease: a minimum to round-off (or to the noise)
                 converged = True
                 break
@@ -136,12 +136,12 @@ def fit(residuals, parameters: ParameterSet, method: str = "levenberg_marquardt"
             updates, state = update(grad, state, z, value)
             z = optax.apply_updates(z, updates)
             value, grad = loss_and_grad(z)
-            evaluations[0] += 1 + int(optax.tree_utils.tree_get(state, "num_linesearch_steps", 0))
+            evaluations += 1 + int(optax.tree_utils.tree_get(state, "num_linesearch_steps", 0))
         else:
             updates, state = update(grad, state, z)
             z = optax.apply_updates(z, updates)
             value, grad = loss_and_grad(z)
-            evaluations[0] += 1
+            evaluations += 1
         step += 1
         done_here += 1
         history.append({"step": step, "loss": float(value), "grad_norm": float(jnp.linalg.norm(grad)),
@@ -156,7 +156,7 @@ def fit(residuals, parameters: ParameterSet, method: str = "levenberg_marquardt"
             converged = True  # stalled: no relative progress over five steps
             break
     bar.close()
-    return _report(parameters, z, r_jit, jac, step, evaluations[0], converged, stated_uncertainty, reach, history)
+    return _report(parameters, z, r_jit, jac, step, evaluations, converged, stated_uncertainty, reach, history)
 
 
 MAX_STEP = 1.0  # largest change of an unconstrained parameter per step (a factor e for log ones)

@@ -228,11 +228,12 @@ def honeycomb_mesh(outline, a: float, holes=(), origin=(0.0, 0.0), face_names=No
                 if len(poly) < 3:
                     break
                 phi, crossing = _outside_circle(centre, radius)
-                values = np.where(np.abs(phi(poly)) <= _TOL, 0.0, phi(poly))
+                values = phi(poly)
+                values = np.where(np.abs(values) <= _TOL, 0.0, values)
                 changes = np.sum(values * np.roll(values, -1) < 0)
-                inside_cell = all(((centre - poly[k]) @ np.array([poly[(k + 1) % len(poly)][1] - poly[k][1],
-                                                                   poly[k][0] - poly[(k + 1) % len(poly)][0]])) <= 0
-                                  for k in range(len(poly)))
+                edge = np.roll(poly, -1, axis=0) - poly
+                outward = np.stack([edge[:, 1], -edge[:, 0]], axis=1)
+                inside_cell = np.all(np.sum((centre - poly) * outward, axis=1) <= 0)
                 if changes > 2 or (inside_cell and np.all(values < 0)):
                     raise InvalidGeometryError("a hole crosses one cell more than once: make a smaller than the radius")
                 poly = _clip(poly, phi, crossing)

@@ -115,15 +115,14 @@ class FHEMSystem(eqx.Module):
         if params.body_force is None and params.eigenstrain is None:
             return f
         body = ELEMENTS[self.element][2]
+        eigenstress = None if params.eigenstrain is None else self.eigenstress(params) / params.E
         for parts, dofs, cells in zip(self.parts, self.group_dofs, self.group_cells):
             lengths = parts["dof_lengths"]  # per DOF, units of a
             if params.body_force is not None:
                 T = body(parts, params.nu, self.plane)
                 f = f.at[dofs].add(jnp.broadcast_to(lengths * (T @ params.body_force) * self.a / params.E, dofs.shape))
-            if params.eigenstrain is not None:
-                sigma = self.eigenstress(params)[cells] / params.E  # (cells, 2, 2)
-                normals = parts["normals"]
-                t = jnp.einsum("cik,sk->csi", sigma, normals).reshape(dofs.shape)
+            if eigenstress is not None:
+                t = jnp.einsum("cik,sk->csi", eigenstress[cells], parts["normals"]).reshape(dofs.shape)
                 f = f.at[dofs].add(lengths * t)
         return f
 
