@@ -29,7 +29,10 @@ def test_hole_meshes_share_crossings_and_converge_in_area():
         ends = mesh.edge_mid[side["hole0"]]
         assert np.all(np.linalg.norm(ends, axis=1) < 1.0)  # chords lie inside the circle
         assert np.abs(mesh.edge_mid[mesh.interfaces[:, 0]] - mesh.edge_mid[mesh.interfaces[:, 1]]).max() < 1e-12
-        assert all(_centroid(c) is not None and len(c) >= 3 for c in mesh.cells)
+        for cell in mesh.cells:  # every clipped cell stays convex with a positive area
+            edge = np.roll(cell, -1, axis=0) - cell
+            turn = edge[:, 0] * np.roll(edge, -1, axis=0)[:, 1] - edge[:, 1] * np.roll(edge, -1, axis=0)[:, 0]
+            assert len(cell) >= 3 and np.all(turn > -1e-12)
         errors.append(mesh.area_error)
     # measured: +1.6e-3, +2.3e-4, +9.4e-5 (the chords cut the hole's area short)
     assert 0 < errors[2] < errors[0] < 3e-3
