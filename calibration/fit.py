@@ -42,6 +42,8 @@ import numpy as np
 import optax
 from tqdm.auto import tqdm
 
+from jaxdem.errors import InvalidParameterError
+
 from .parameters import ParameterSet
 
 FLAT = 1e-8  # eigenvalue ratio of J^T J below which a direction counts as not determined
@@ -120,6 +122,10 @@ def fit(residuals, parameters: ParameterSet, method: str = "levenberg_marquardt"
         history = json.loads(path.with_suffix(".json").read_text())
     value, grad = loss_and_grad(z)
     evaluations += 1
+    if not (np.isfinite(float(value)) and np.all(np.isfinite(np.asarray(grad)))):
+        raise InvalidParameterError(
+            f"the residuals or their gradient are not finite at the start {parameters.physical(z)}: check the "
+            "lab data, the start values and the model")
     bar = tqdm(total=max_steps, initial=step, disable=not progress, desc=f"fit ({method})")
     converged, done_here = False, 0
     while step < max_steps:

@@ -130,3 +130,9 @@ def test_fit_command_on_the_shipped_example(tmp_path):
     bad = tmp_path / "bad.toml"
     bad.write_text(example.read_text().replace("max_steps", "max_stepz"))
     assert main(["fit", str(bad), "--out", str(tmp_path / "bad")]) == 2
+
+
+def test_a_fit_that_starts_on_nan_is_named():
+    start = ParameterSet((Parameter("k", 1.0),))
+    with pytest.raises(jd.errors.InvalidParameterError, match="not finite"):
+        fit(lambda p: jnp.array([p["k"] - jnp.nan]), start, progress=False)
