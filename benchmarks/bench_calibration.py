@@ -29,7 +29,7 @@ import scipy.optimize
 import jaxdem as jd
 from calibration.fit import fit
 from calibration.parameters import Parameter, ParameterSet
-from calibration.virtual_lab import gauge_test, lattice_elastic_test
+from calibration.virtual_lab import gauge_test, periodic_elastic_test
 from jaxdem.geometry.lattice import triangular_periodic_cell
 from jaxdem.models.homogenize import lattice_moduli
 
@@ -79,7 +79,7 @@ def _compare(residuals, start, truth, label):
 
 def main():
     packing, cell = triangular_periodic_cell(4, 4)
-    test = lattice_elastic_test(jd.detect_contacts(packing, cell=cell))
+    test = periodic_elastic_test(jd.detect_contacts(packing, cell=cell))
     target = jnp.array(lattice_moduli(KN, KT))
     rows = _compare(lambda p: (test(p["kn"], p["kt"]) - target) / (1e-3 * jnp.abs(target)),
                     ParameterSet((Parameter("kn", 10 * KN), Parameter("kt", KT / 10))), {"kn": KN, "kt": KT},

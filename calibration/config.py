@@ -46,11 +46,11 @@ class FitProblem:
     targets: dict
 
 
-def _lattice_elastic(tests, options):
+def _lattice_elastic(tests, options, initial):
     import jaxdem as jd
     from jaxdem.geometry.lattice import triangular_periodic_cell
 
-    from .virtual_lab import lattice_elastic_test
+    from .virtual_lab import periodic_elastic_test
 
     chosen = [t for t in tests if t.type in ("elastic", "uniaxial") and {"E", "nu"} <= set(t.results)]
     if not chosen:
@@ -59,7 +59,7 @@ def _lattice_elastic(tests, options):
     nx, ny = options.get("cells", [4, 4])
     thickness = float(options.get("thickness", 1.0))
     packing, cell = triangular_periodic_cell(int(nx), int(ny))
-    run = lattice_elastic_test(jd.detect_contacts(packing, cell=cell))
+    run = periodic_elastic_test(jd.detect_contacts(packing, cell=cell))
     target = jnp.array([lab.results["E"] * thickness, lab.results["nu"]])
     sigma = jnp.array([lab.uncertainty["E"], lab.uncertainty["nu"]]) * jnp.abs(target)
 
@@ -88,7 +88,8 @@ def load_config(path) -> FitProblem:
     if data["model"] not in MODELS:
         raise SceneError(f"{path}: model must be one of {sorted(MODELS)}, got {data['model']!r}")
     tests = load_lab(path.parent / data["lab"])
-    residuals, targets = MODELS[data["model"]](tests, data.get("model_options", {}))
     parameters = ParameterSet(tuple(Parameter(**p) for p in data["parameter"]))
+    initial = {p.name: float(p.initial) for p in parameters.parameters}
+    residuals, targets = MODELS[data["model"]](tests, data.get("model_options", {}), initial)
     return FitProblem(residuals, parameters, data.get("method", "levenberg_marquardt"),
                       int(data.get("max_steps", 100)), targets)

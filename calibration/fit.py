@@ -15,7 +15,8 @@ several). Optimisers:
 Each step writes a checkpoint (``equinox`` leaf serialisation plus a JSON history,
 written to a temporary file and renamed, so a killed run leaves the last
 complete step); ``resume=True`` continues from it and ends where an uninterrupted
-run would. Progress is shown with ``tqdm``. Early stop on the loss, the gradient
+run would; a converged fit leaves a ``.done`` marker, so resuming it only reports it.
+Progress is shown with ``tqdm``. Early stop on the loss, the gradient
 norm or a stalled relative decrease.
 
 The report (:class:`FitResult`): parameters with standard deviations from the
@@ -88,8 +89,8 @@ def _save(path: Path, tree, history):
 
 def fit(residuals, parameters: ParameterSet, method: str = "levenberg_marquardt", max_steps: int = 100,
         tol: float = 1e-12, gtol: float = 1e-10, learning_rate: float = 0.05, checkpoint=None, resume: bool = False,
-        stated_uncertainty: bool = True, reach: float = 3.0, progress: bool = True, stop_after: int | None = None
-        ) -> FitResult:
+        stated_uncertainty: bool = True, reach: float = 3.0, progress: bool = True, stop_after: int | None = None,
+        stall: float = 1e-14) -> FitResult:
     """Fit ``parameters`` so that ``residuals(values)`` vanishes (module docstring).
 
     **Arguments:**
@@ -104,13 +105,15 @@ def fit(residuals, parameters: ParameterSet, method: str = "levenberg_marquardt"
     - `reach`: the targets count as reached when the rms scaled residual is below it
       (3: consistent with the stated uncertainties).
     - `stop_after`: stop after this many steps of this call (to test resuming).
+    - `stall`: stop when five steps lowered the loss by less than this fraction (raise it
+      for models whose loss is only piecewise smooth, e.g. peaks of discrete paths).
 
     **Returns:** a :class:`FitResult`.
     """
     if method not in METHODS:
         raise ValueError(f"method must be one of {METHODS}, got {method!r}")
     evaluations = 0
-    loss, loss_and_grad, jac, r_jit = _compiled(residuals, parameters)
+    loss, loss_and_grad, r_and_jac = _compiled(residuals, parameters)
     z = parameters.initial()
     opt, update = _optimiser(loss, method, learning_rate)
     state = opt.init(z) if opt is not None else jnp.asarray(1e-3)  # LM damping
@@ -120,20 +123,28 @@ def fit(residuals, parameters: ParameterSet, method: str = "levenberg_marquardt"
         step, z, state = eqx.tree_deserialise_leaves(path, (0, z, state))
         step = int(step)
         history = json.loads(path.with_suffix(".json").read_text())
-    value, grad = loss_and_grad(z)
+    finished = path is not None and resume and path.with_suffix(".done").exists()
+    if path is not None and not finished:
+        path.with_suffix(".done").unlink(missing_ok=True)
+    if method == "levenberg_marquardt":  # LM needs residuals and Jacobian, trials the loss only
+        linear = r_and_jac(z)
+        value, grad = 0.5 * jnp.dot(linear[0], linear[0]), linear[1].T @ linear[0]
+    else:
+        value, grad = loss_and_grad(z)
     evaluations += 1
     if not (np.isfinite(float(value)) and np.all(np.isfinite(np.asarray(grad)))):
         raise InvalidParameterError(
             f"the residuals or their gradient are not finite at the start {parameters.physical(z)}: check the "
             "lab data, the start values and the model")
     bar = tqdm(total=max_steps, initial=step, disable=not progress, desc=f"fit ({method})")
-    converged, done_here = False, 0
-    while step < max_steps:
+    converged, done_here = finished, 0
+    while step < max_steps and not finished:
         if float(value) <= tol or float(jnp.linalg.norm(grad)) <= gtol:
             converged = True
             break
         if method == "levenberg_marquardt":
-            z, state, value, grad, n, improved = _lm_step(r_jit, jac, loss_and_grad, z, state, value)
+            z, state, value, linear, n, improved = _lm_step(loss, r_and_jac, z, state, value, linear)
+            grad = linear[1].T @ linear[0]
             evaluations += n
             if not improved:  # no damping finds a decrease: a minimum to round-off (or to the noise)
                 converged = True
@@ -158,11 +169,13 @@ def fit(residuals, parameters: ParameterSet, method: str = "levenberg_marquardt"
             _save(path, (step, z, state), history)
         if stop_after is not None and done_here >= stop_after:
             break
-        if len(history) > 5 and history[-6]["loss"] - history[-1]["loss"] <= 1e-14 * max(history[-6]["loss"], 1e-300):
+        if len(history) > 5 and history[-6]["loss"] - history[-1]["loss"] <= stall * max(history[-6]["loss"], 1e-300):
             converged = True  # stalled: no relative progress over five steps
             break
     bar.close()
-    return _report(parameters, z, r_jit, jac, step, evaluations, converged, stated_uncertainty, reach, history)
+    if path is not None and converged:
+        path.with_suffix(".done").touch()  # a resumed run of a converged fit only reports it
+    return _report(parameters, z, r_and_jac, step, evaluations, converged, stated_uncertainty, reach, history)
 
 
 MAX_STEP = 1.0  # largest change of an unconstrained parameter per step (a factor e for log ones)
@@ -170,8 +183,9 @@ MAX_STEP = 1.0  # largest change of an unconstrained parameter per step (a facto
 
 @lru_cache(maxsize=16)
 def _compiled(residuals, parameters):
-    """Jitted loss, loss and gradient, Jacobian and residuals; cached so that repeated
-    fits of the same problem (a resumed run, a benchmark) compile once."""
+    """Jitted loss, loss and gradient, and residuals with their Jacobian (reverse mode:
+    one forward pass and one batched adjoint); cached so that repeated fits of the same
+    problem (a resumed run, a benchmark) compile once. Each compiles on first use only."""
 
     def r_of(z):
         return jnp.asarray(residuals(parameters.physical(z)))
@@ -180,7 +194,11 @@ def _compiled(residuals, parameters):
         r = r_of(z)
         return 0.5 * jnp.dot(r, r)
 
-    return jax.jit(loss), jax.jit(jax.value_and_grad(loss)), jax.jit(jax.jacrev(r_of)), jax.jit(r_of)
+    def r_and_jac(z):
+        r, vjp = jax.vjp(r_of, z)
+        return r, jax.vmap(vjp)(jnp.eye(r.size, dtype=r.dtype))[0]
+
+    return jax.jit(loss), jax.jit(jax.value_and_grad(loss)), jax.jit(r_and_jac)
 
 
 @lru_cache(maxsize=16)
@@ -195,30 +213,29 @@ def _optimiser(loss, method, learning_rate):
     return None, None
 
 
-def _lm_step(r_jit, jac, loss_and_grad, z, lam, value):
-    """One accepted Levenberg-Marquardt step (up to 20 damping increases), each step
-    clipped to ``MAX_STEP`` in the unconstrained parameters (a trust region). The last
-    value says whether a decrease was found."""
-    r, J = r_jit(z), jac(z)
+def _lm_step(loss, r_and_jac, z, lam, value, linear):
+    """One accepted Levenberg-Marquardt step from ``z`` with its ``linear = (r, J)``: up to
+    20 damping increases, each step clipped to ``MAX_STEP`` in the unconstrained
+    parameters (a trust region), trials by their loss alone. Returns the new point, damping,
+    loss, ``(r, J)`` there, the model evaluations and whether a decrease was found."""
+    r, J = linear
     A, g = J.T @ J, J.T @ r
-    n = 1
+    n = 0
     for _ in range(20):
         dz = jnp.linalg.solve(A + lam * jnp.diag(jnp.diag(A) + 1e-30), -g)
         dz = dz * jnp.minimum(1.0, MAX_STEP / jnp.max(jnp.abs(dz)))
-        trial, tgrad = loss_and_grad(z + dz)
+        trial = loss(z + dz)
         n += 1
         if jnp.isfinite(trial) and trial < value:
-            return z + dz, jnp.maximum(lam / 10.0, 1e-12), trial, tgrad, n, True
+            return z + dz, jnp.maximum(lam / 10.0, 1e-12), trial, r_and_jac(z + dz), n + 1, True
         lam = lam * 4.0
         if float(jnp.max(jnp.abs(dz))) < 1e-14:
             break
-    value, grad = loss_and_grad(z)
-    return z, lam, value, grad, n, False
+    return z, lam, value, linear, n, False
 
 
-def _report(parameters, z, r_jit, jac, steps, evaluations, converged, stated, reach, history):
-    r = np.asarray(r_jit(z))
-    J = np.asarray(jac(z))
+def _report(parameters, z, r_and_jac, steps, evaluations, converged, stated, reach, history):
+    r, J = (np.asarray(a) for a in r_and_jac(z))
     m, n = J.shape
     s2 = 1.0 if stated else float(r @ r) / max(m - n, 1)
     A = J.T @ J

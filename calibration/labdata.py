@@ -9,9 +9,13 @@ scalar results with uncertainties or a curve (CSV) with named columns::
     specimen = { width = 50, height = 100, thickness = 1, unit = "mm" }
     results = { E = 69, nu = 0.26, UCS = 200 }
     units = { E = "GPa", UCS = "MPa" }
-    uncertainty = { E = 0.02, nu = 0.05, UCS = 0.05 }   # relative
+    uncertainty = { E = 0.02, nu = 0.05, UCS = 0.05 }   # relative; a curve column may have one too
     curve = "ucs1.csv"           # optional: columns named in `columns`
     columns = { strain = "-", stress = "MPa" }
+
+A ``gauges`` test (a scaled model) is a curve whose first column is the load step
+(e.g. the platen displacement) and whose other columns are the gauge readings, each
+with a relative uncertainty (of the largest reading of its column).
 
 Everything is converted to SI (Pa, m, N). Problems are named
 (:class:`LabDataError`): unknown test types or units, missing results or
@@ -122,20 +126,20 @@ def load_lab(path) -> list[LabTest]:
         units = entry.get("units", {})
         results = {key: _finite(v, f"{where}, result {key}") * _factor(units.get(key, "-"), f"{where}, {key}")
                    for key, v in entry.get("results", {}).items()}
-        uncertainty = {key: _finite(v, f"{where}, uncertainty {key}") for key, v in entry.get("uncertainty", {}).items()}
-        for key, u in uncertainty.items():
-            if key not in results:
-                raise LabDataError(f"{where}: uncertainty given for {key!r}, which is not a result")
-            if u <= 0:
-                raise LabDataError(f"{where}: uncertainty of {key!r} must be positive, got {u}")
-        missing = [key for key in results if key not in uncertainty]
-        if missing:
-            raise LabDataError(f"{where}: results {missing} need an uncertainty (relative)")
         curve = {}
         if "curve" in entry:
             if "columns" not in entry:
                 raise LabDataError(f"{where}: a curve needs `columns = {{name = unit, ...}}`")
             curve = read_curve(path.parent / entry["curve"], entry["columns"], where)
+        uncertainty = {key: _finite(v, f"{where}, uncertainty {key}") for key, v in entry.get("uncertainty", {}).items()}
+        for key, u in uncertainty.items():
+            if key not in results and key not in curve:
+                raise LabDataError(f"{where}: uncertainty given for {key!r}, which is neither a result nor a column")
+            if u <= 0:
+                raise LabDataError(f"{where}: uncertainty of {key!r} must be positive, got {u}")
+        missing = [key for key in results if key not in uncertainty]
+        if missing:
+            raise LabDataError(f"{where}: results {missing} need an uncertainty (relative)")
         if not results and not curve:
             raise LabDataError(f"{where}: neither results nor a curve")
         out.append(LabTest(entry.get("name", f"test{k}"), entry["type"], specimen, results, uncertainty, curve))

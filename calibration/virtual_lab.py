@@ -1,26 +1,34 @@
 """Virtual lab tests: pure, differentiable jaxdem runs that return what a lab measures.
 
-- :func:`lattice_elastic_test`: the homogenised 2D moduli ``(E2, nu2)`` of a periodic
-  SPFC cell (``jaxdem.periodic_moduli``) as a function of ``(k_n, k_t)``: the
-  elastic test of a bonded-particle material;
-- :func:`uniaxial_test`: initial modulus and peak stress (UCS) of a lattice block
-  compressed between platens, one incremental run with smoothed bonds;
-- :func:`brazilian_test`: the first-crack tensile strength of a flattened lattice disc.
+- :func:`periodic_elastic_test`: the homogenised 2D moduli ``(E2, nu2)`` of a periodic
+  SPFC cell (``jaxdem.periodic_moduli``; a lattice or ``geometry.random_periodic_cell``)
+  as a function of ``(k_n, k_t)``: the elastic test of a bonded-particle material;
+- :func:`uniaxial_test`, :func:`brazilian_test`: UCS and BTS of a specimen
+  (``geometry.random_specimen``, ``geometry.random_disc``) between glued platens, the
+  peak load of one incremental run with smoothed bonds whose platen path brackets the
+  peak (:class:`PlatenTest`);
+- :func:`first_crack_bts`: the first-crack tensile strength of a flattened disc (exact,
+  from one elastic increment; the strength measure for lattices);
+- :func:`gauge_test`: a scaled model read by displacement gauges and a load cell.
 
-Wall contacts carry compression and friction only; bonds break in tension or shear
-(residual friction after). All are pure functions of the spring and bond parameters
-(model units: disk radius 1).
+Bonds break in tension or shear (residual friction after). All are pure functions of
+the spring and bond parameters, in the packing's units.
 """
 
 from __future__ import annotations
 
 import jax.numpy as jnp
+import numpy as np
 
 import jaxdem as jd
+from jaxdem.errors import InvalidParameterError
 
 
-def lattice_elastic_test(topology):
-    """``(k_n, k_t) -> (E2, nu2)`` of the periodic ``topology`` (plane stress, unit thickness)."""
+def periodic_elastic_test(topology):
+    """``(k_n, k_t) -> (E2, nu2)`` of the periodic ``topology`` (plane stress, unit
+    thickness). The cell is checked once here, with unit springs (named errors for disks
+    it does not hold)."""
+    jd.periodic_moduli(topology, 1.0, 1.0)
 
     def run(kn, kt):
         E, nu, _ = jd.periodic_moduli(topology, kn, kt)
@@ -29,64 +37,145 @@ def lattice_elastic_test(topology):
     return run
 
 
-def _platen_run(packing, steps, squeeze, width):
-    """``(run, topology)``: ``run(kn, kt, tensile, cohesion, tan_phi) -> IncrementalResult``
-    of ``packing`` between a fixed bottom and a top platen moved down by ``squeeze`` in
-    ``steps`` increments; bonds break in tension or shear, platens only press and rub."""
-    from jaxdem.contact import bonded_with_walls
+PAST_PEAK = 0.2  # a platen run stops when its load has fallen this fraction below its peak
+
+
+def _platen_run(packing, bond_gap, width, fractions):
+    """``(run, top, height)``: ``packing`` squeezed between rigid platens glued to the
+    disks that touch its bottom and top faces (their DOFs prescribed: the bottom held,
+    the top moved down; no wall contacts, hence no frictional sliding mode).
+    ``run(kn, kt, tensile, cohesion, tan_phi, strain) -> IncrementalResult`` moves the
+    top platen down by ``fractions * strain * height``; bonds (gaps up to ``bond_gap``)
+    break in tension or shear, with residual friction after; the run stops once the load
+    has fallen :data:`PAST_PEAK` below its peak. ``top``: the top platen's disks (their
+    reactions sum to the platen load)."""
+    from jaxdem.contact import bond_params
     from jaxdem.solve.incremental import LoadPath, run_spfc
 
-    topology = jd.detect_contacts(packing, [jd.platen(packing, "bottom"), jd.platen(packing, "top")])
-    system = jd.spfc_system(topology)
-    presc = jnp.zeros((steps, system.n_bodies, system.dpb)).at[:, -1, 1].set(-jnp.linspace(0.0, squeeze, steps))
-    path = LoadPath(jnp.zeros_like(presc), presc)
+    walls = [jd.platen(packing, "bottom"), jd.platen(packing, "top")]
+    touching = jd.detect_contacts(packing, walls, contact_tol=bond_gap)
+    bottom, top = (touching.i[touching.j == packing.n + k] for k in (0, 1))
+    topology = jd.detect_contacts(packing, contact_tol=bond_gap)
+    fixed = np.zeros((topology.n_bodies, 3), dtype=bool)
+    fixed[bottom] = fixed[top] = True
+    system = jd.spfc_system(topology, fixed=fixed)
+    height = float(walls[1].point[1] - walls[0].point[1])
+    unit = np.zeros((len(fractions), system.n_bodies, 3))
+    unit[:, top, 1] = -np.asarray(fractions)[:, None] * height
+    unit = jnp.asarray(unit)
 
-    def run(kn, kt, tensile, cohesion, tan_phi):
-        law = bonded_with_walls(topology, tensile, cohesion, kn=kn, kt=kt, tan_phi=tan_phi, width=width,
-                                shear_breaks=True)
-        return run_spfc(system, law, path)
+    def run(kn, kt, tensile, cohesion, tan_phi, strain):
+        law = bond_params(topology.n_contacts, kn=kn, kt=kt, tensile=tensile, cohesion=cohesion, tan_phi=tan_phi,
+                          width=width)
+        return run_spfc(system, law, LoadPath(jnp.zeros_like(unit), strain * unit), stop_after_drop=PAST_PEAK)
 
-    return run, topology
-
-
-def uniaxial_test(nx: int = 10, ny: int = 12, steps: int = 40, strain: float = 0.02, width: float = 0.01):
-    """Uniaxial compression of a triangular-lattice block (radius 1) between platens.
-    Returns ``run(kn, kt, tensile, cohesion, tan_phi) -> (E2, UCS, result)``: the initial
-    modulus (force per length), the peak stress and the incremental result."""
-    packing = jd.triangular_packing(nx, ny)
-    height = float(packing.x[:, 1].max() - packing.x[:, 1].min() + 2.0)
-    span = float(packing.x[:, 0].max() - packing.x[:, 0].min() + 2.0)
-    platen, _ = _platen_run(packing, steps, strain * height, width)
-
-    def run(kn, kt, tensile, cohesion, tan_phi):
-        result = platen(kn, kt, tensile, cohesion, tan_phi)
-        stress = -result.reaction[:, -1, 1] / span
-        return stress[1] / (strain / (steps - 1)), jnp.max(stress), result
-
-    return run
+    return run, top, height
 
 
-def brazilian_test(across: int = 11, width: float = 0.01):
-    """The flattened lattice Brazilian disc (:func:`jaxdem.geometry.lattice_disc`) between platens.
+def failure_strain(kn, tensile, cohesion, radius=1.0):
+    """``max(N+, c) / (2 r k_n)``: the strain of a bond between two disks of ``radius`` that
+    brings its normal force to the larger bond strength; platen paths are given in
+    multiples of it, so that they reach the peak whatever the strengths."""
+    return jnp.maximum(tensile, cohesion) / (2.0 * radius * kn)
 
-    Returns ``run(kn, kt, tensile, cohesion, tan_phi) -> BTS``, the tensile strength
-    ``2 P / (pi D)`` at the first tensile crack. Up to the first crack the response is
-    linear, so the platen load that brings the most stretched bond to its tensile
-    strength is ``P_1 / max(N_1 / N+)`` from one small elastic increment: exact and
-    smooth in the parameters (shear failures near the platens do not count). The peak
-    load over a longer path is no strength measure here: a lattice of shear-plastic bonds
-    keeps taking load after the first crack (``tests/test_fracture.py``).
+
+class PlatenTest:
+    """A specimen between glued platens (:func:`_platen_run`) loaded past its peak.
+
+    The platen strain at the peak, in units of :func:`failure_strain`, is ``travel``:
+    :meth:`locate` measures it on a coarse path.
+    Calls then run ``rising`` equal increments to ``window[0] * travel`` and fine ones of
+    ``resolution * travel`` to ``window[1] * travel``: the peak is resolved to
+    ``resolution`` of its strain as long as the parameters keep it inside the window
+    (:meth:`bracketed` tells; locate again if not). The peak load (:meth:`peak`) is the
+    largest load over the converged increments: a brittle specimen loses equilibrium
+    there, and the run stops once the load has dropped past it.
     """
-    platen, topology = _platen_run(jd.geometry.lattice_disc(across), 2, 1e-4 * across, width)
-    bonded = ~topology.is_wall_contact
-    diameter = 2.0 * across
 
-    def run(kn, kt, tensile, cohesion, tan_phi):
-        result = platen(kn, kt, tensile, cohesion, tan_phi)
-        stretch = jnp.max(jnp.where(jnp.asarray(bonded), result.force[1, :, 0], -jnp.inf)) / tensile
-        return 2.0 * (-result.reaction[1, -1, 1]) / (stretch * jnp.pi * diameter)
+    def __init__(self, packing, width: float = 0.05, bond_gap: float = 0.05, rising: int = 6,
+                 window=(0.75, 1.3), resolution: float = 0.01):
+        self.fine = int(round((window[1] - window[0]) / resolution))
+        self.fractions = np.concatenate([np.linspace(0.0, window[0], rising + 1),
+                                         np.linspace(*window, self.fine + 1)[1:]])
+        self.run, self.top, self.height = _platen_run(packing, bond_gap, width, self.fractions)
+        self.coarse = _platen_run(packing, bond_gap, width, np.linspace(0.0, 1.0, len(self.fractions)))[0]
+        self.packing, self.width, self.bond_gap, self.travel = packing, width, bond_gap, None
 
-    return run
+    def locate(self, kn, kt, tensile, cohesion, tan_phi, upto: float = 10.0) -> "PlatenTest":
+        """Set ``travel`` from a run of equal increments to ``upto`` failure strains (as many
+        as the fine path has, so one compilation serves both), then centre it on the peak
+        of one run on the fine path (host)."""
+        result = self.coarse(kn, kt, tensile, cohesion, tan_phi, upto * self.failure_strain(kn, tensile, cohesion))
+        peak = self._peak_increment(result, self.top)
+        if peak == len(self.fractions) - 1:
+            raise InvalidParameterError(f"no peak within {upto} failure strains of the platen: raise upto")
+        self.travel = max(peak, 1) / (len(self.fractions) - 1) * upto
+        self.travel *= self.fractions[self._peak_increment(self(kn, kt, tensile, cohesion, tan_phi), self.top)]
+        return self
+
+    @staticmethod
+    def _peak_increment(result, top) -> int:
+        load = -np.asarray(result.reaction[:, top, 1]).sum(axis=1)
+        return int(np.argmax(np.where(np.asarray(result.converged), load, -np.inf)))
+
+    def __call__(self, kn, kt, tensile, cohesion, tan_phi):
+        if self.travel is None:
+            raise RuntimeError("call locate(...) first: the platen path brackets the peak it finds")
+        return self.run(kn, kt, tensile, cohesion, tan_phi, self.travel * self.failure_strain(kn, tensile, cohesion))
+
+    def failure_strain(self, kn, tensile, cohesion):
+        return failure_strain(kn, tensile, cohesion, float(self.packing.r.mean()))
+
+    def load(self, result):
+        """The top platen's load per increment."""
+        return -jnp.sum(result.reaction[:, self.top, 1], axis=1)
+
+    def peak(self, result):
+        return jnp.max(jnp.where(result.converged, self.load(result), -jnp.inf))
+
+    def bracketed(self, result) -> bool:
+        """Whether the peak of ``result`` lies inside the fine window (host)."""
+        return len(self.fractions) - self.fine - 1 < self._peak_increment(result, self.top) < len(self.fractions) - 1
+
+
+def uniaxial_test(packing, **options) -> PlatenTest:
+    """Uniaxial compression of ``packing`` (``triangular_packing``, ``geometry.random_specimen``)
+    between glued platens (:class:`PlatenTest`, same options). ``test.strength(result)`` is
+    the UCS (peak load per length of the specimen's width), ``test.modulus(result)`` the
+    initial modulus (force per length)."""
+    test = PlatenTest(packing, **options)
+    span = float(packing.x[:, 0].max() - packing.x[:, 0].min() + 2.0 * packing.r.mean())
+    test.strength = lambda result: test.peak(result) / span
+    test.modulus = lambda result: test.load(result)[1] / span / (-result.U[1, test.top[0], 1] / test.height)
+    return test
+
+
+def brazilian_test(packing, **options) -> PlatenTest:
+    """The Brazilian test of a flattened disc centred at the origin (``geometry.random_disc``,
+    ``geometry.lattice_disc``) between glued platens (:class:`PlatenTest`, same options):
+    ``test.strength(result)`` is ``BTS = 2 P / (pi D)`` at the peak load (unit thickness)."""
+    test = PlatenTest(packing, **options)
+    diameter = float(2.0 * np.max(np.linalg.norm(packing.x, axis=1) + packing.r))
+    test.strength = lambda result: 2.0 * test.peak(result) / (np.pi * diameter)
+    return test
+
+
+def first_crack_bts(packing, width: float = 0.01, bond_gap: float = 1e-6):
+    """``run(kn, kt, tensile, cohesion, tan_phi) -> BTS`` at the first tensile crack of the
+    flattened disc ``packing`` between glued platens. Up to it the response is linear, so
+    the platen load that brings the most stretched bond to its tensile strength is
+    ``P_1 / max(N_1 / N+)`` from one small elastic increment: exact and smooth in the
+    parameters. A lattice of shear-plastic bonds keeps taking load after the first crack
+    (``tests/test_fracture.py``): for lattices this, not the peak, is the strength measure."""
+    run, top, _ = _platen_run(packing, bond_gap, width, np.array([0.0, 1.0]))
+    diameter = float(2.0 * np.max(np.linalg.norm(packing.x, axis=1) + packing.r))
+
+    def bts(kn, kt, tensile, cohesion, tan_phi):
+        result = run(kn, kt, tensile, cohesion, tan_phi, 1e-4 * failure_strain(kn, tensile, cohesion, packing.r.mean()))
+        stretch = jnp.max(result.force[1, :, 0]) / tensile
+        return 2.0 * (-jnp.sum(result.reaction[1, top, 1])) / (stretch * jnp.pi * diameter)
+
+    return bts
 
 
 def gauge_test(nx: int = 8, ny: int = 6, gauges=None, squeeze: float = 1e-3):
@@ -96,8 +185,6 @@ def gauge_test(nx: int = 8, ny: int = 6, gauges=None, squeeze: float = 1e-3):
     ``(u_x, u_y)`` of the gauge disks, flattened, then the platen's load cell
     ``(F_x, F_y)``, from one linear static solve. Under displacement control the
     displacements alone depend on ``k_t / k_n`` only: the load cell fixes the scale."""
-    import numpy as np
-
     from jaxdem.solve.static import solve_static
 
     packing = jd.triangular_packing(nx, ny)

@@ -9,7 +9,7 @@ import jaxdem as jd
 from calibration.fit import fit
 from calibration.labdata import LabDataError, load_lab
 from calibration.parameters import Parameter, ParameterSet
-from calibration.virtual_lab import lattice_elastic_test
+from calibration.virtual_lab import periodic_elastic_test
 from jaxdem.geometry.lattice import triangular_periodic_cell
 from jaxdem.models.homogenize import lattice_moduli
 
@@ -19,7 +19,7 @@ KN, KT = 2.0e9, 0.6e9
 @pytest.fixture(scope="module")
 def elastic_test():
     packing, cell = triangular_periodic_cell(4, 4)
-    return lattice_elastic_test(jd.detect_contacts(packing, cell=cell))
+    return periodic_elastic_test(jd.detect_contacts(packing, cell=cell))
 
 
 def _residuals(test, E2, nu2):
@@ -136,3 +136,12 @@ def test_a_fit_that_starts_on_nan_is_named():
     start = ParameterSet((Parameter("k", 1.0),))
     with pytest.raises(jd.errors.InvalidParameterError, match="not finite"):
         fit(lambda p: jnp.array([p["k"] - jnp.nan]), start, progress=False)
+
+
+
+def test_resuming_a_converged_fit_only_reports_it(elastic_test, tmp_path):
+    residuals = _residuals(elastic_test, *lattice_moduli(KN, KT))
+    first = fit(residuals, _start(), checkpoint=tmp_path / "c.eqx", progress=False)
+    again = fit(residuals, _start(), checkpoint=tmp_path / "c.eqx", resume=True, progress=False)
+    assert first.converged and (tmp_path / "c.done").exists()
+    assert again.values == first.values and again.steps == first.steps and again.evaluations == 1

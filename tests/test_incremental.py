@@ -37,6 +37,20 @@ def test_chain_debonds_at_the_weaker_contact(solver, width):
     assert np.abs(pull[12:]).max() < 1e-8  # cut: only the residual stiffness (1e-6 k_n) remains
 
 
+def test_a_run_stops_once_the_load_has_dropped_past_its_peak():
+    system, path = chain(steps=21, stretch=4e-3)
+    full = run_spfc(system, _chain_law(), path)
+    cut = run_spfc(system, _chain_law(), path, stop_after_drop=0.2)
+    stopped = np.asarray(~cut.converged)
+    first = int(np.argmax(stopped))
+    # the bond breaks at increment 10; the load falls to ~0 at 11: increments from 12 on are not run
+    assert first == 12 and stopped[first:].all() and not stopped[:first].any()
+    assert np.asarray(cut.iterations)[first:].sum() == 0
+    np.testing.assert_array_equal(np.asarray(cut.reaction[:first]), np.asarray(full.reaction[:first]))
+    np.testing.assert_array_equal(np.asarray(cut.U[first:]), np.broadcast_to(np.asarray(cut.U[first - 1]),
+                                                                               cut.U[first:].shape))
+
+
 def test_smoothed_peak_converges_to_the_hard_peak():
     system, path = chain(steps=41, stretch=4.1e-3)  # the strength falls between two increments
     hard = run_spfc(system, _chain_law(0.0), path).peak_reaction(2, 0)

@@ -1,34 +1,81 @@
-"""Virtual lab tests for calibration: the Brazilian first-crack strength and the uniaxial
-compression of a bonded lattice block, with their gradients."""
+"""Virtual lab tests for calibration: the Brazilian first-crack strength of a lattice disc,
+uniaxial and Brazilian peak strengths of random bonded packings with their gradients, and
+the elastic fit of a random periodic packing."""
 
 import jax
+import jax.numpy as jnp
+import numpy as np
 import pytest
 
-from calibration.virtual_lab import brazilian_test, uniaxial_test
+import jaxdem as jd
+from calibration import Parameter, ParameterSet, fit
+from calibration.virtual_lab import brazilian_test, first_crack_bts, periodic_elastic_test, uniaxial_test
+from jaxdem.geometry import random_disc, random_periodic_cell, random_specimen, remove_floating
 from jaxdem.models.homogenize import lattice_moduli
 
 
 def test_brazilian_first_crack_strength_is_linear_in_the_bond_strength():
-    bts = brazilian_test(across=7)
+    bts = first_crack_bts(jd.geometry.lattice_disc(7))
     one, two = float(bts(1.0, 0.2, 1e-3, 3e-3, 0.5)), float(bts(1.0, 0.2, 2e-3, 3e-3, 0.5))
     assert two == pytest.approx(2 * one, rel=1e-12)  # elastic up to the first crack
     assert float(jax.grad(lambda t: bts(1.0, 0.2, t, 3e-3, 0.5))(1e-3)) == pytest.approx(one / 1e-3, rel=1e-9)
     assert one / (1e-3 / 2.0) == pytest.approx(BTS_RATIO, rel=1e-3)
 
 
-BTS_RATIO = 0.8462  # sigma_t / (N+ / 2r) at the first tensile crack, 7 disks across, k_t / k_n = 0.2 (measured)
+BTS_RATIO = 0.8933  # sigma_t / (N+ / 2r) at the first tensile crack, 7 disks across, k_t / k_n = 0.2 (measured)
 
 
-def test_uniaxial_modulus_and_strength_gradient():
-    run = uniaxial_test(nx=6, ny=6, steps=12, strain=0.01)
-    modulus, strength, result = run(1.0, 0.2, 1e-3, 3e-3, 0.5)
-    # measured: 0.666 of the periodic lattice's E2 (a 6 x 6 block between frictional platens)
-    assert float(modulus) / lattice_moduli(1.0, 0.2)[0] == pytest.approx(0.666, abs=0.01)
+def test_uniaxial_lattice_modulus():
+    test = uniaxial_test(jd.triangular_packing(6, 6), width=0.01, bond_gap=1e-6)
+    test.travel = 1.0  # the lattice shows no peak within 20 failure strains: any short path gives the modulus
+    result = test(1.0, 0.2, 1e-3, 3e-3, 0.5)
+    # measured 1.060: a 6 x 6 block between glued platens (lateral restraint) against the periodic E2
+    assert float(test.modulus(result)) / lattice_moduli(1.0, 0.2)[0] == pytest.approx(1.060, abs=0.005)
     assert bool(result.converged.all())
 
-    def ucs(c):
-        return run(1.0, 0.2, 1e-3, c, 0.5)[1]
 
-    h = 1e-6 * 3e-3
-    fd = (float(ucs(3e-3 + h)) - float(ucs(3e-3 - h))) / (2 * h)
-    assert float(jax.grad(ucs)(3e-3)) == pytest.approx(fd, rel=1e-5)  # measured 1e-7
+@pytest.fixture(scope="module")
+def random_tests():
+    ucs = uniaxial_test(random_specimen(60, seed=2)).locate(1.0, 0.35, 1e-3, 2e-3, 0.5)
+    bts = brazilian_test(random_disc(60, seed=2)).locate(1.0, 0.35, 1e-3, 2e-3, 0.5)
+    return ucs, bts
+
+
+@pytest.mark.parametrize("which", [0, 1])
+def test_random_packing_peak_strength_and_its_gradient(random_tests, which):
+    test = random_tests[which]
+
+    def strength(c):
+        return test.strength(test(1.0, 0.35, 1e-3, c, 0.5))
+
+    result = test(1.0, 0.35, 1e-3, 2e-3, 0.5)
+    assert test.bracketed(result)
+    assert np.isfinite(float(test.strength(result)))
+    h = 1e-5 * 2e-3
+    fd = (float(strength(2e-3 + h)) - float(strength(2e-3 - h))) / (2 * h)
+    assert float(jax.grad(strength)(2e-3)) == pytest.approx(fd, rel=1e-6)  # measured 2e-8 (UCS), 2e-8 (BTS)
+
+
+def test_random_periodic_cell_is_overlap_free_reproducible_and_checked():
+    packing, cell = random_periodic_cell(120, seed=4)
+    again, _ = random_periodic_cell(120, seed=4)
+    np.testing.assert_array_equal(packing.x, again.x)
+    topology = jd.detect_contacts(packing, cell=cell, contact_tol=0.05)  # raises on overlaps (minimum image)
+    assert topology.shift.any()  # contacts across the periodic faces
+    with pytest.raises((jd.errors.RigidBodyModeError, jd.errors.FloatingBodyError)):
+        periodic_elastic_test(topology)  # rattlers and single-contact disks are not held
+    held = remove_floating(packing, 0.05, 3, cell=cell)
+    assert held.n < packing.n
+    periodic_elastic_test(jd.detect_contacts(held, cell=cell, contact_tol=0.05))
+
+
+def test_fit_of_a_random_packing_to_lab_E_and_nu():
+    packing, cell = random_periodic_cell(200, seed=1)
+    packing = remove_floating(packing, 0.05, 3, cell=cell)
+    elastic = periodic_elastic_test(jd.detect_contacts(packing, cell=cell, contact_tol=0.05))
+    target = jnp.array([69e9, 0.26])  # Lac du Bonnet granite, plane stress, unit thickness
+    start = ParameterSet((Parameter("kn", 1e12, "log"), Parameter("kt", 1e10, "log")))  # 10x off
+    result = fit(lambda p: (elastic(p["kn"], p["kt"]) - target) / (1e-3 * target), start, progress=False)
+    achieved = np.asarray(elastic(result.values["kn"], result.values["kt"]))
+    assert np.abs(achieved / np.asarray(target) - 1.0).max() < 1e-8  # measured
+    assert result.evaluations < 40

@@ -8,11 +8,11 @@ from .contacts import ContactTopology, detect_contacts
 from .io import read_csv, read_yade, write_csv
 from .lattice import lattice_disc, triangular_packing, triangular_periodic_cell
 from .packing import Packing
-from .random_packing import random_packing, remove_floating
+from .random_packing import random_disc, random_packing, random_periodic_cell, random_specimen, remove_floating
 from .walls import Wall, platen
 
 __all__ = [
     "ContactTopology", "Packing", "Wall", "detect_contacts", "lattice_disc", "platen", "random_packing",
-    "read_csv", "read_yade", "remove_floating", "triangular_packing",
+    "random_disc", "random_periodic_cell", "random_specimen", "read_csv", "read_yade", "remove_floating", "triangular_packing",
     "triangular_periodic_cell", "write_csv",
 ]

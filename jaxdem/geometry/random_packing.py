@@ -57,6 +57,11 @@ def random_packing(
 
     **Returns:** a :class:`Packing` inside the box.
     """
+    return Packing(*_grow(n, fraction, aspect, dispersity, distribution, seed, rounds)[:2])
+
+
+def _grow(n, fraction, aspect=1.0, dispersity=0.3, distribution="uniform", seed=0, rounds=10, periodic=False):
+    """Centres, radii and box of :func:`random_packing` (its docstring)."""
     if not 0.0 < fraction < JAMMING_FRACTION:
         raise InvalidGeometryError(
             f"packing fraction {fraction} must lie in (0, {JAMMING_FRACTION}) (random close packing)"
@@ -76,16 +81,16 @@ def random_packing(
     x = rng.uniform(0.0, 1.0, (n, 2)) * box
     lo, hi = 0.0, None  # largest growth known unjammed, smallest known jammed
     for growth in np.linspace(0.6, 1.0, rounds):  # radius growth, as PFC's radius expansion
-        relaxed = _relax(x, growth * r, box)
-        if _worst_relative_overlap(relaxed, growth * r, box) > JAMMED_OVERLAP:
+        relaxed = _relax(x, growth * r, box, periodic)
+        if _worst_relative_overlap(relaxed, growth * r, box, periodic) > JAMMED_OVERLAP:
             hi = growth
             break
         x, lo = relaxed, growth
     if hi is not None:  # jammed before the target: bisect for the jamming point
         for _ in range(12):
             mid = 0.5 * (lo + hi)
-            relaxed = _relax(x, mid * r, box)
-            if _worst_relative_overlap(relaxed, mid * r, box) > JAMMED_OVERLAP:
+            relaxed = _relax(x, mid * r, box, periodic)
+            if _worst_relative_overlap(relaxed, mid * r, box, periodic) > JAMMED_OVERLAP:
                 hi = mid
             else:
                 x, lo = relaxed, mid
@@ -96,18 +101,26 @@ def random_packing(
                 "lower the fraction or use more disks (walls lower the jamming fraction of small boxes)"
             )
     r = lo * r
-    worst = _worst_relative_overlap(x, r, box)
+    worst = _worst_relative_overlap(x, r, box, periodic)
     r = r * (1.0 - worst - 1e-12) if worst > 0 else r
-    return Packing(x, r)
+    return (np.mod(x, box) if periodic else x), r, box
 
 
-def _relax(x, r, box, skin=0.5, max_rebuilds=50):
+def random_periodic_cell(n: int, fraction: float = 0.82, **options) -> tuple[Packing, np.ndarray]:
+    """``(packing, cell)``: a random dense packing of ``n`` disks in a periodic cell: as
+    :func:`random_packing` (same options) without walls, overlaps by minimum image; for
+    ``detect_contacts(packing, cell=cell)`` and :func:`jaxdem.periodic_moduli`."""
+    x, r, box = _grow(n, fraction, periodic=True, **options)
+    return Packing(x, r), box
+
+
+def _relax(x, r, box, periodic, skin=0.5, max_rebuilds=50):
     """Minimise the overlap energy, rebuilding the neighbour list until no disk has
     moved more than half the skin since the last build."""
     n = x.shape[0]
     for _ in range(max_rebuilds):
-        pairs = cKDTree(x).query_pairs((2.0 + skin) * r.max(), output_type="ndarray")
-        res = minimize(_overlap_energy, x.ravel(), args=(r, pairs, box), jac=True, method="L-BFGS-B",
+        pairs = _pairs(x, (2.0 + skin) * r.max(), box, periodic)
+        res = minimize(_overlap_energy, x.ravel(), args=(r, pairs, box, periodic), jac=True, method="L-BFGS-B",
                        options={"maxiter": 5000, "gtol": 1e-13, "ftol": 1e-18})
         moved = np.linalg.norm(res.x.reshape(n, 2) - x, axis=1).max()
         x = res.x.reshape(n, 2)
@@ -116,15 +129,28 @@ def _relax(x, r, box, skin=0.5, max_rebuilds=50):
     raise InvalidGeometryError("random packing: overlap relaxation did not settle; lower the fraction")
 
 
-def _overlap_energy(flat, r, pairs, box):
-    x = flat.reshape(-1, 2)
+def _pairs(x, reach, box, periodic):
+    if periodic:
+        return cKDTree(np.mod(x, box), boxsize=box).query_pairs(reach, output_type="ndarray").reshape(-1, 2)
+    return cKDTree(x).query_pairs(reach, output_type="ndarray").reshape(-1, 2)
+
+
+def _separation(x, pairs, box, periodic):
     d = x[pairs[:, 1]] - x[pairs[:, 0]]
+    return d - box * np.round(d / box) if periodic else d
+
+
+def _overlap_energy(flat, r, pairs, box, periodic):
+    x = flat.reshape(-1, 2)
+    d = _separation(x, pairs, box, periodic)
     dist = np.linalg.norm(d, axis=1)
     over = np.maximum(0.0, r[pairs[:, 0]] + r[pairs[:, 1]] - dist)
     grad = np.zeros_like(x)
     f = (over / np.maximum(dist, 1e-300))[:, None] * d
     np.add.at(grad, pairs[:, 0], f)
     np.add.at(grad, pairs[:, 1], -f)
+    if periodic:
+        return 0.5 * over @ over, grad.ravel()
     lo = np.maximum(0.0, r[:, None] - x)
     hi = np.maximum(0.0, x + r[:, None] - box)
     grad += -lo + hi
@@ -132,23 +158,26 @@ def _overlap_energy(flat, r, pairs, box):
     return energy, grad.ravel()
 
 
-def _worst_relative_overlap(x, r, box):
-    pairs = cKDTree(x).query_pairs(2.2 * r.max(), output_type="ndarray")
-    dist = np.linalg.norm(x[pairs[:, 1]] - x[pairs[:, 0]], axis=1)
+def _worst_relative_overlap(x, r, box, periodic):
+    pairs = _pairs(x, 2.2 * r.max(), box, periodic)
+    dist = np.linalg.norm(_separation(x, pairs, box, periodic), axis=1)
     pair = ((r[pairs[:, 0]] + r[pairs[:, 1]] - dist) / (r[pairs[:, 0]] + r[pairs[:, 1]])).max(initial=0.0)
+    if periodic:
+        return max(pair, 0.0)
     wall = (np.maximum(r[:, None] - x, x + r[:, None] - box) / r[:, None]).max(initial=0.0)
     return max(pair, wall, 0.0)
 
 
-def remove_floating(packing: Packing, contact_tol: float, min_contacts: int = 2, walls=()) -> Packing:
+def remove_floating(packing: Packing, contact_tol: float, min_contacts: int = 2, walls=(), cell=None) -> Packing:
     """Drop disks with fewer than ``min_contacts`` contacts, repeatedly, and keep the
-    largest connected cluster (walls count as contacts and connect everything they touch).
+    largest connected cluster (walls count as contacts and connect everything they touch;
+    ``cell``: periodic, as in :func:`detect_contacts`).
 
     **Returns:** the reduced :class:`Packing` (order of the kept disks preserved).
     """
     keep = np.arange(packing.n)
     while True:
-        topo = detect_contacts(packing.subset(keep), walls, contact_tol=contact_tol)
+        topo = detect_contacts(packing.subset(keep), walls, contact_tol=contact_tol, cell=cell)
         counts = topo.coordination()[: keep.size]
         ok = counts >= min_contacts
         if not ok.all():
@@ -162,3 +191,34 @@ def remove_floating(packing: Packing, contact_tol: float, min_contacts: int = 2,
         if in_main.all():
             return packing.subset(keep)
         keep = keep[in_main]
+
+
+def random_specimen(n: int, aspect: float = 2.0, fraction: float = 0.80, bond_gap: float = 0.05,
+                    seed: int = 0, **options) -> Packing:
+    """A bonded-particle specimen: :func:`random_packing` of ``n`` disks in a box of
+    ``H / W = aspect`` whose bottom and top faces are flat (the disks were relaxed against
+    them), with rattlers and disks with fewer than 2 bonds removed (``bond_gap``: the bond
+    tolerance of :func:`detect_contacts`, walls at bottom and top counting)."""
+    from .walls import platen
+
+    packing = random_packing(n, fraction, aspect, seed=seed, **options)
+    return remove_floating(packing, bond_gap, 2, walls=[platen(packing, "bottom"), platen(packing, "top")])
+
+
+def random_disc(n: int, flat: float = 0.35, fraction: float = 0.80, bond_gap: float = 0.05,
+                seed: int = 0, **options) -> Packing:
+    """A random Brazilian disc of about ``n`` disks, centred at the origin: the disks of a
+    :func:`random_packing` in the box ``2R x 2R cos(flat)`` that lie inside the circle of
+    radius ``R``, so that the disc is flattened at top and bottom where its surface makes
+    the angle ``flat`` with the vertical axis (the box faces: platens then load several
+    disks); cleaned as :func:`random_specimen`."""
+    from .walls import platen
+
+    disc = np.pi * (1.0 - 2.0 * (flat - np.sin(flat) * np.cos(flat)) / np.pi)  # flattened disc / R^2
+    radius = np.sqrt(np.pi * n / (fraction * disc))  # in mean disk radii
+    box_n = int(round(n * 4.0 * np.cos(flat) / disc * (radius / (radius - 1.0)) ** 2))  # rim layer lost
+    x, r, box = _grow(box_n, fraction, aspect=np.cos(flat), seed=seed, **options)
+    centre, radius = 0.5 * box, 0.5 * box[0]
+    inside = np.linalg.norm(x - centre, axis=1) + r <= radius
+    disc = Packing(x[inside] - centre, r[inside])
+    return remove_floating(disc, bond_gap, 2, walls=[platen(disc, "bottom"), platen(disc, "top")])

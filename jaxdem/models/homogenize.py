@@ -42,14 +42,22 @@ def periodic_moduli(topology: ContactTopology, kn, kt, rotations: bool = True, m
     - `method`: linear solver.
 
     **Returns:** ``E`` (force per length), ``nu`` and ``C`` ``(3, 3)``.
+
+    Raises :class:`~jaxdem.errors.RigidBodyModeError` for disks the cell does not
+    hold (a single contact: remove rattlers with ``remove_floating(..., cell=cell)``);
+    the check needs concrete stiffnesses (it is skipped under tracing: call once outside).
     """
+    from ..elements.kelvin import is_traced
     from ..solve.static import solve_static
+    from .checks import check_supports
 
     if topology.cell is None:
         raise ValueError("periodic_moduli needs a periodic topology (detect_contacts(..., cell=...))")
     fixed = np.zeros((topology.n_bodies, 3 if rotations else 2), dtype=bool)
     fixed[0, :2] = True  # remove the two translations of the periodic fluctuation
     system = spfc_system(topology, rotations=rotations, fixed=fixed)
+    if not is_traced(kn, kt):
+        check_supports(system, spfc_params(system, kn, kt))
     area = float(np.prod(topology.cell))
     normal = jnp.asarray(topology.normal)
     frame = jnp.stack([normal, jnp.stack([-normal[:, 1], normal[:, 0]], axis=1)], axis=1)  # (nc, 2, 2)

@@ -144,7 +144,9 @@ class LoadPath(eqx.Module):
 class IncrementalResult(eqx.Module):
     """Per increment: DOFs ``U``, contact ``force`` (``(N, Q)`` or interface tractions),
     support ``reaction``, intact fraction of every bond, ``converged``, ``iterations``
-    and the final relative ``residual``."""
+    and the final relative ``residual``. Increments after a loss of equilibrium or after
+    the ``stop_after_drop`` rule of :func:`run_increments` are not attempted: they repeat
+    the last state with ``converged`` false and zero ``iterations``."""
 
     U: Float[Array, "steps ..."]
     force: Float[Array, "steps nc 2"]
@@ -355,7 +357,7 @@ def _secant(model, tol, max_iter, omega, u0, state, law, f):
 
 def run_increments(model: ContactModel, law: BondParams, path: LoadPath, solver: str = "newton",
                    tol: float = 1e-10, max_iter: int = 50, omega: float = 1.0,
-                   state: ContactState | None = None) -> IncrementalResult:
+                   state: ContactState | None = None, stop_after_drop: float | None = None) -> IncrementalResult:
     """Run ``path`` on ``model`` with the contact ``law`` (module docstring).
 
     **Arguments:**
@@ -369,6 +371,11 @@ def run_increments(model: ContactModel, law: BondParams, path: LoadPath, solver:
       (Newton; the secant iteration gets ten times as many); `omega`: secant
       over-relaxation.
     - `state`: initial history in user units (default: intact, no slip).
+    - `stop_after_drop`: stop once the supports' load has fallen by this fraction below
+      its largest value so far (past the peak of a displacement-controlled test, where
+      the rest of the path is not needed). The load is the reaction along the direction
+      of the prescribed motion (``prescribed[-1] - prescribed[0]``; a platen's force),
+      or the norm of the reactions if nothing moves.
 
     **Returns:** an :class:`IncrementalResult` in user units. Pure and jittable.
     """
@@ -380,15 +387,23 @@ def run_increments(model: ContactModel, law: BondParams, path: LoadPath, solver:
     newton = _increment(tol, max_iter)
 
     def step(carry, x):
-        u, st, ok_so_far = carry
+        u, st, ok_so_far, peak = carry
         load, presc = x
         f = load.reshape(-1) / model.force_unit + model.f_const
         u0 = _predict(model, u, st, law, f, jnp.where(model.free, u, presc.reshape(-1) / model.dof_unit))
-        if solver == "newton":
-            u1, res, it = newton((model, u0, st, law, f))
-            during = st
-        else:  # springs cut during the iterations stay cut
+
+        def solve(u0):
+            if solver == "newton":
+                u1, res, it = newton((model, u0, st, law, f))
+                return u1, res, jnp.asarray(it, jnp.int32), st
+            # springs cut during the iterations stay cut
             u1, res, it, during = jax.lax.stop_gradient(_secant(model, tol, 10 * max_iter, omega, u0, st, law, f))
+            return u1, res, jnp.asarray(it, jnp.int32), during
+
+        def after_failure(u0):  # equilibrium was lost: later increments are not attempted
+            return u0, jnp.asarray(jnp.inf, u0.dtype), jnp.asarray(0, jnp.int32), st
+
+        u1, res, it, during = jax.lax.cond(ok_so_far, solve, after_failure, u0)
         # a runaway increment (held only by the residual stiffness of cut springs) leaves
         # the small-displacement theory: the assembly has collapsed
         held = jnp.max(jnp.abs(jnp.where(model.free, u1 - u0, 0.0))) <= MAX_INCREMENT
@@ -401,11 +416,19 @@ def run_increments(model: ContactModel, law: BondParams, path: LoadPath, solver:
         reaction = (jnp.where(model.free, 0.0, internal) * model.force_unit).reshape(model.shape)
         out = ((u_out * model.dof_unit).reshape(model.shape), F * model.contact_unit, reaction,
                intact_fraction(st_out.kappa, law.width), ok, it, res)
-        return (u_out, st_out, ok), out
+        load = jax.lax.stop_gradient(jnp.where(moving, jnp.abs(reaction.reshape(-1) @ direction),
+                                               jnp.linalg.norm(reaction)))
+        peak = jnp.maximum(peak, load)
+        go_on = ok if stop_after_drop is None else ok & (load >= (1.0 - stop_after_drop) * peak)
+        return (u_out, st_out, go_on, peak), out
 
+    direction = (path.prescribed[-1] - path.prescribed[0]).reshape(-1)
+    direction = jnp.where(model.free, 0.0, direction)
+    moving = jnp.linalg.norm(direction) > 0
+    direction = direction / jnp.where(moving, jnp.linalg.norm(direction), 1.0)
     u_start = jnp.zeros(model.n_dof)
-    (_, final, _), (U, F, reaction, intact, ok, it, res) = jax.lax.scan(
-        step, (u_start, state, jnp.array(True)), (path.load, path.prescribed))
+    (_, final, _, _), (U, F, reaction, intact, ok, it, res) = jax.lax.scan(
+        step, (u_start, state, jnp.array(True), jnp.zeros((), u_start.dtype)), (path.load, path.prescribed))
     final = ContactState(final.kappa, final.slip * model.length_unit)
     return IncrementalResult(U, F, reaction, intact, final, ok, it, res)
 

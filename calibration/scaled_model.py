@@ -1,0 +1,121 @@
+"""A scaled model of a tunnel, built twice: as an FHEM continuum (the "lab": it needs only
+the rock's E and nu) and as a bonded SPFC packing (the model whose springs are calibrated).
+
+The model is a square block of side ``width`` (a slice of ``thickness``, plane stress)
+with a circular opening of ``radius`` at its centre, squeezed between rigid platens
+glued to its faces: the bottom held, the top moved down in equal steps to ``squeeze``.
+Gauges (:data:`GAUGES`), as a tunnel is monitored: the vertical displacement of the
+opening's crown and invert, the horizontal convergence of its sidewalls (the change of
+their distance, positive when the opening widens) and the top platen's load cell
+(compression positive). Lengths in m, forces in N.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import jax.numpy as jnp
+import numpy as np
+
+import jaxdem as jd
+
+GAUGES = ("crown_uy", "invert_uy", "convergence", "load")
+GAUGE_DISKS = 3
+
+
+@dataclass(frozen=True)
+class Tunnel:
+    """Geometry and loading of the scaled model (module docstring)."""
+
+    width: float = 0.3
+    radius: float = 0.05
+    squeeze: float = 1e-4
+    steps: int = 4
+    thickness: float = 1.0
+
+    @property
+    def centre(self) -> np.ndarray:
+        return np.full(2, 0.5 * self.width)
+
+    def gauge_points(self) -> np.ndarray:
+        """Crown, invert, left and right sidewall points of the opening, ``(4, 2)``."""
+        unit = np.array([[0.0, 1.0], [0.0, -1.0], [-1.0, 0.0], [1.0, 0.0]])
+        return self.centre + self.radius * unit
+
+    def platen_path(self) -> np.ndarray:
+        """The top platen's downward displacement per load step, ``(steps,)``."""
+        return self.squeeze * np.arange(1, self.steps + 1) / self.steps
+
+
+def _readings(u_points, load):
+    """:data:`GAUGES` from the ``(4, 2)`` displacements at the gauge points and the load."""
+    return jnp.stack([u_points[0, 1], u_points[1, 1], u_points[3, 0] - u_points[2, 0], load])
+
+
+def fhem_gauges(tunnel: Tunnel, E: float, nu: float, cells_per_radius: int = 6) -> np.ndarray:
+    """The gauge readings ``(steps, 4)`` of the FHEM model (VEM cells of side
+    ``radius / cells_per_radius``, plane stress): the synthetic lab record."""
+    from jaxdem.geometry.honeycomb import honeycomb_mesh
+    from jaxdem.models.fhem import fhem_params, fhem_system
+    from jaxdem.solve.fhem_static import solve_fhem
+
+    w = tunnel.width
+    outline = np.array([[0.0, 0.0], [w, 0.0], [w, w], [0.0, w]])
+    mesh = honeycomb_mesh(outline, tunnel.radius / cells_per_radius, holes=[(*tunnel.centre, tunnel.radius)],
+                          origin=tunnel.centre, face_names=("bottom", "right", "top", "left"))
+    fixed = np.zeros((mesh.edge_cell.size, 2), dtype=bool)
+    bottom, top = (mesh.external[mesh.face == name] for name in ("bottom", "top"))
+    fixed[bottom] = fixed[top] = True
+    system = fhem_system(mesh, "vem", plane="stress", fixed=fixed)
+    xy = np.asarray(system.node_xy)
+    hole = mesh.external[mesh.face == "hole0"]
+    nearest = hole[np.argmin(np.linalg.norm(xy[hole, None] - tunnel.gauge_points()[None], axis=2), axis=0)]
+    out = []
+    for squeeze in tunnel.platen_path():
+        prescribed = np.zeros((mesh.edge_cell.size, 2))
+        prescribed[top, 1] = -squeeze
+        solution = solve_fhem(system, fhem_params(system, E, nu, prescribed=prescribed))
+        load = -float(np.asarray(solution.reaction)[top, 1].sum()) * tunnel.thickness
+        out.append(np.asarray(_readings(np.asarray(solution.displacement)[nearest], load)))
+    return np.array(out)
+
+
+def spfc_tunnel(tunnel: Tunnel, mean_radius: float = 5e-3, seed: int = 0, bond_gap: float = 0.05):
+    """``(run, packing)``: the bonded random packing of the scaled model (disks of
+    ``mean_radius``), with ``run(kn, kt) -> (steps, 4)`` gauge readings from linear
+    static solves (springs per slice of ``thickness``). A gauge reads the mean displacement
+    of the :data:`GAUGE_DISKS` disks nearest to its point (on the opening's surface)."""
+    from jaxdem.geometry import random_packing, remove_floating
+    from jaxdem.models.checks import check_supports
+    from jaxdem.solve.static import solve_static
+
+    n = int(round(0.8 * tunnel.width**2 / (np.pi * 1.03 * mean_radius**2)))  # E[r^2] = 1.03 (dispersity 0.3)
+    raw = random_packing(n, fraction=0.82, seed=seed)
+    raw = raw.scaled(tunnel.width / float(np.max(raw.x + raw.r[:, None])))
+    outside = np.linalg.norm(raw.x - tunnel.centre, axis=1) >= tunnel.radius + raw.r
+    walls = lambda p: [jd.platen(p, "bottom"), jd.platen(p, "top")]  # noqa: E731
+    packing = remove_floating(raw.subset(outside), bond_gap, 3, walls=walls(raw.subset(outside)))
+    touching = jd.detect_contacts(packing, walls(packing), contact_tol=bond_gap)
+    bottom, top = (touching.i[touching.j == packing.n + k] for k in (0, 1))
+    topology = jd.detect_contacts(packing, contact_tol=bond_gap)
+    fixed = np.zeros((topology.n_bodies, 3), dtype=bool)
+    fixed[bottom] = fixed[top] = True
+    system = jd.spfc_system(topology, fixed=fixed)
+    check_supports(system, jd.spfc_params(system, 1.0, 1.0))  # named errors, not NaN, for loose disks
+    distance = np.linalg.norm(packing.x[None] - tunnel.gauge_points()[:, None], axis=2)
+    nearest = np.argsort(distance, axis=1)[:, :GAUGE_DISKS]  # on the opening's surface, about its point
+    weights = np.zeros((4, packing.n))
+    np.put_along_axis(weights, nearest, 1.0 / GAUGE_DISKS, axis=1)
+    weights = jnp.asarray(weights)
+    path = np.zeros((tunnel.steps, topology.n_bodies, 3))
+    path[:, top, 1] = -tunnel.platen_path()[:, None]
+
+    def run(kn, kt):
+        def one(prescribed):
+            solution = solve_static(system, jd.spfc_params(system, kn, kt, prescribed=prescribed))
+            load = -jnp.sum(solution.reaction[top, 1]) * tunnel.thickness
+            return _readings(weights @ solution.displacement[:, :2], load)
+
+        return jnp.stack([one(p) for p in jnp.asarray(path)])
+
+    return run, packing
