@@ -3,7 +3,8 @@
 - :func:`periodic_elastic_test`: the homogenised 2D moduli ``(E2, nu2)`` of a periodic
   SPFC cell (``jaxdem.periodic_moduli``; a lattice or ``geometry.random_periodic_cell``)
   as a function of ``(k_n, k_t)``: the elastic test of a bonded-particle material;
-- :func:`uniaxial_test`, :func:`brazilian_test`: UCS and BTS of a specimen
+- :func:`uniaxial_test`, :func:`biaxial_test`, :func:`brazilian_test`: UCS, confined
+  strength and BTS of a specimen
   (``geometry.random_specimen``, ``geometry.random_disc``) between glued platens, the
   peak load of one incremental run with smoothed bonds whose platen path brackets the
   peak (:class:`PlatenTest`);
@@ -40,7 +41,7 @@ def periodic_elastic_test(topology):
 PAST_PEAK = 0.2  # a platen run stops when its load has fallen this fraction below its peak
 
 
-def _platen_run(packing, bond_gap, width, fractions):
+def _platen_run(packing, bond_gap, width, fractions, confinement=0.0):
     """``(run, top, height)``: ``packing`` squeezed between rigid platens glued to the
     disks that touch its bottom and top faces (their DOFs prescribed: the bottom held,
     the top moved down; no wall contacts, hence no frictional sliding mode).
@@ -48,13 +49,15 @@ def _platen_run(packing, bond_gap, width, fractions):
     top platen down by ``fractions * strain * height``; bonds (gaps up to ``bond_gap``)
     break in tension or shear, with residual friction after; the run stops once the load
     has fallen :data:`PAST_PEAK` below its peak. ``top``: the top platen's disks (their
-    reactions sum to the platen load)."""
+    reactions sum to the platen load). ``confinement`` (force per length: stress times
+    thickness) presses the free disks touching the left and right faces inward, each with
+    ``confinement * 2 r`` from the first increment on (a biaxial test)."""
     from jaxdem.contact import bond_params
     from jaxdem.solve.incremental import LoadPath, run_spfc
 
-    walls = [jd.platen(packing, "bottom"), jd.platen(packing, "top")]
+    walls = [jd.platen(packing, side) for side in ("bottom", "top", "left", "right")]
     touching = jd.detect_contacts(packing, walls, contact_tol=bond_gap)
-    bottom, top = (touching.i[touching.j == packing.n + k] for k in (0, 1))
+    bottom, top, left, right = (touching.i[touching.j == packing.n + k] for k in range(4))
     topology = jd.detect_contacts(packing, contact_tol=bond_gap)
     fixed = np.zeros((topology.n_bodies, 3), dtype=bool)
     fixed[bottom] = fixed[top] = True
@@ -63,11 +66,16 @@ def _platen_run(packing, bond_gap, width, fractions):
     unit = np.zeros((len(fractions), system.n_bodies, 3))
     unit[:, top, 1] = -np.asarray(fractions)[:, None] * height
     unit = jnp.asarray(unit)
+    load = np.zeros(unit.shape)
+    for sides, sign in ((left, 1.0), (right, -1.0)):
+        sides = np.setdiff1d(sides, np.concatenate([bottom, top]))
+        load[:, sides, 0] = sign * confinement * 2.0 * packing.r[sides]
+    load = jnp.asarray(load)
 
     def run(kn, kt, tensile, cohesion, tan_phi, strain):
         law = bond_params(topology.n_contacts, kn=kn, kt=kt, tensile=tensile, cohesion=cohesion, tan_phi=tan_phi,
                           width=width)
-        return run_spfc(system, law, LoadPath(jnp.zeros_like(unit), strain * unit), stop_after_drop=PAST_PEAK)
+        return run_spfc(system, law, LoadPath(load, strain * unit), stop_after_drop=PAST_PEAK)
 
     return run, top, height
 
@@ -93,12 +101,13 @@ class PlatenTest:
     """
 
     def __init__(self, packing, width: float = 0.05, bond_gap: float = 0.05, rising: int = 6,
-                 window=(0.75, 1.3), resolution: float = 0.01):
+                 window=(0.75, 1.3), resolution: float = 0.01, confinement: float = 0.0):
         self.fine = int(round((window[1] - window[0]) / resolution))
         self.fractions = np.concatenate([np.linspace(0.0, window[0], rising + 1),
                                          np.linspace(*window, self.fine + 1)[1:]])
-        self.run, self.top, self.height = _platen_run(packing, bond_gap, width, self.fractions)
-        self.coarse = _platen_run(packing, bond_gap, width, np.linspace(0.0, 1.0, len(self.fractions)))[0]
+        self.run, self.top, self.height = _platen_run(packing, bond_gap, width, self.fractions, confinement)
+        self.coarse = _platen_run(packing, bond_gap, width, np.linspace(0.0, 1.0, len(self.fractions)),
+                                  confinement)[0]
         self.packing, self.width, self.bond_gap, self.travel = packing, width, bond_gap, None
 
     def locate(self, kn, kt, tensile, cohesion, tan_phi, upto: float = 10.0) -> "PlatenTest":
@@ -148,6 +157,13 @@ def uniaxial_test(packing, **options) -> PlatenTest:
     test.strength = lambda result: test.peak(result) / span
     test.modulus = lambda result: test.load(result)[1] / span / (-result.U[1, test.top[0], 1] / test.height)
     return test
+
+
+def biaxial_test(packing, confinement: float, **options) -> PlatenTest:
+    """:func:`uniaxial_test` with the sides pressed by ``confinement`` (force per length,
+    stress times thickness; :func:`_platen_run`): ``test.strength(result)`` is the peak axial
+    stress (force per length), the strength under that confinement."""
+    return uniaxial_test(packing, confinement=confinement, **options)
 
 
 def brazilian_test(packing, **options) -> PlatenTest:

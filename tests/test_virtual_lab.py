@@ -9,7 +9,9 @@ import pytest
 
 import jaxdem as jd
 from calibration import Parameter, ParameterSet, fit
-from calibration.virtual_lab import brazilian_test, first_crack_bts, periodic_elastic_test, uniaxial_test
+from calibration.virtual_lab import (
+    biaxial_test, brazilian_test, first_crack_bts, periodic_elastic_test, uniaxial_test,
+)
 from jaxdem.geometry import random_disc, random_periodic_cell, random_specimen, remove_floating
 from jaxdem.models.homogenize import lattice_moduli
 
@@ -54,6 +56,21 @@ def test_random_packing_peak_strength_and_its_gradient(random_tests, which):
     h = 1e-5 * 2e-3
     fd = (float(strength(2e-3 + h)) - float(strength(2e-3 - h))) / (2 * h)
     assert float(jax.grad(strength)(2e-3)) == pytest.approx(fd, rel=1e-6)  # measured 2e-8 (UCS), 2e-8 (BTS)
+
+
+def test_confinement_raises_the_strength_of_a_random_specimen(random_tests):
+    ucs = random_tests[0]
+    bonds = (1.0, 0.35, 1e-3, 2e-3, 0.5)
+    uniaxial = float(ucs.strength(ucs(*bonds)))
+    strengths = []
+    for fraction in (0.0, 0.1, 0.2):
+        test = biaxial_test(ucs.packing, fraction * uniaxial).locate(*bonds)
+        result = test(*bonds)
+        assert test.bracketed(result)
+        strengths.append(float(test.strength(result)))
+    assert strengths[0] == pytest.approx(uniaxial, rel=1e-12)
+    # measured: sigma_1 / UCS = 1, 1.113, 1.206 (1.617 at 0.4) at sigma_3 / UCS = 0, 0.1, 0.2: slope 1.0-1.5
+    assert strengths[0] < strengths[1] < strengths[2]
 
 
 def test_random_periodic_cell_is_overlap_free_reproducible_and_checked():
