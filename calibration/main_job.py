@@ -81,7 +81,8 @@ class Material:
         return uniaxial_test(specimen, **options), brazilian_test(disc, **options)
 
 
-SMALL = Material(cell=150, specimen=40, disc=40, fraction=0.76, ratios=(0.3, 1.0))  # for the tests and a quick look: minutes become seconds
+# for the tests and a quick look (``--small``): a minute instead of two
+SMALL = Material(cell=150, specimen=40, disc=40, fraction=0.76, ratios=(0.3, 1.0))
 
 
 def _find(tests, kind, keys):
