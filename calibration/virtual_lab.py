@@ -147,33 +147,54 @@ class PlatenTest:
         return len(self.fractions) - self.fine - 1 < self._peak_increment(result, self.top) < len(self.fractions) - 1
 
 
-def uniaxial_test(packing, **options) -> PlatenTest:
-    """Uniaxial compression of ``packing`` (``triangular_packing``, ``geometry.random_specimen``)
-    between glued platens (:class:`PlatenTest`, same options). ``test.strength(result)`` is
-    the UCS (peak load per length of the specimen's width), ``test.modulus(result)`` the
-    initial modulus (force per length)."""
-    test = PlatenTest(packing, **options)
-    span = float(packing.x[:, 0].max() - packing.x[:, 0].min() + 2.0 * packing.r.mean())
-    test.strength = lambda result: test.peak(result) / span
-    test.modulus = lambda result: test.load(result)[1] / span / (-result.U[1, test.top[0], 1] / test.height)
-    return test
+class UniaxialTest(PlatenTest):
+    """Uniaxial (or, with ``confinement``, biaxial) compression of ``packing``
+    (``triangular_packing``, ``geometry.random_specimen``) between glued platens
+    (:class:`PlatenTest`, same options)."""
+
+    def __init__(self, packing, **options):
+        super().__init__(packing, **options)
+        self.span = float(packing.x[:, 0].max() - packing.x[:, 0].min() + 2.0 * packing.r.mean())
+
+    def strength(self, result):
+        """The peak axial stress (force per length of the specimen's width): the UCS, or the
+        strength under the confinement."""
+        return self.peak(result) / self.span
+
+    def modulus(self, result):
+        """The initial modulus (force per length) from the first platen increment."""
+        return self.load(result)[1] / self.span / (-result.U[1, self.top[0], 1] / self.height)
 
 
-def biaxial_test(packing, confinement: float, **options) -> PlatenTest:
-    """:func:`uniaxial_test` with the sides pressed by ``confinement`` (force per length,
-    stress times thickness; :func:`_platen_run`): ``test.strength(result)`` is the peak axial
-    stress (force per length), the strength under that confinement."""
-    return uniaxial_test(packing, confinement=confinement, **options)
-
-
-def brazilian_test(packing, **options) -> PlatenTest:
+class BrazilianTest(PlatenTest):
     """The Brazilian test of a flattened disc centred at the origin (``geometry.random_disc``,
-    ``geometry.lattice_disc``) between glued platens (:class:`PlatenTest`, same options):
-    ``test.strength(result)`` is ``BTS = 2 P / (pi D)`` at the peak load (unit thickness)."""
-    test = PlatenTest(packing, **options)
-    diameter = float(2.0 * np.max(np.linalg.norm(packing.x, axis=1) + packing.r))
-    test.strength = lambda result: 2.0 * test.peak(result) / (np.pi * diameter)
-    return test
+    ``geometry.lattice_disc``) between glued platens (:class:`PlatenTest`, same options)."""
+
+    def __init__(self, packing, **options):
+        super().__init__(packing, **options)
+        self.diameter = float(2.0 * np.max(np.linalg.norm(packing.x, axis=1) + packing.r))
+
+    def strength(self, result):
+        """``BTS = 2 P / (pi D)`` at the peak load ``P`` (unit thickness)."""
+        return 2.0 * self.peak(result) / (np.pi * self.diameter)
+
+
+def uniaxial_test(packing, **options) -> UniaxialTest:
+    """:class:`UniaxialTest`: ``test.strength(result)`` is the UCS, ``test.modulus(result)``
+    the initial modulus."""
+    return UniaxialTest(packing, **options)
+
+
+def biaxial_test(packing, confinement: float, **options) -> UniaxialTest:
+    """:class:`UniaxialTest` with the sides pressed by ``confinement`` (force per length,
+    stress times thickness; :func:`_platen_run`): ``test.strength(result)`` is the peak axial
+    stress, the strength under that confinement."""
+    return UniaxialTest(packing, confinement=confinement, **options)
+
+
+def brazilian_test(packing, **options) -> BrazilianTest:
+    """:class:`BrazilianTest`: ``test.strength(result)`` is the BTS."""
+    return BrazilianTest(packing, **options)
 
 
 def first_crack_bts(packing, width: float = 0.01, bond_gap: float = 1e-6):
