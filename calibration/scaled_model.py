@@ -87,27 +87,24 @@ def spfc_tunnel(tunnel: Tunnel, mean_radius: float = 5e-3, seed: int = 0, bond_g
     of the :data:`GAUGE_DISKS` disks nearest to its point (on the opening's surface)."""
     from jaxdem.geometry import random_packing, remove_floating
     from jaxdem.models.checks import check_supports
+
+    from .virtual_lab import glued_platens
     from jaxdem.solve.static import solve_static
 
     n = int(round(0.8 * tunnel.width**2 / (np.pi * 1.03 * mean_radius**2)))  # E[r^2] = 1.03 (dispersity 0.3)
     raw = random_packing(n, fraction=0.82, seed=seed)
     raw = raw.scaled(tunnel.width / float(np.max(raw.x + raw.r[:, None])))
     outside = np.linalg.norm(raw.x - tunnel.centre, axis=1) >= tunnel.radius + raw.r
-    walls = lambda p: [jd.platen(p, "bottom"), jd.platen(p, "top")]  # noqa: E731
-    packing = remove_floating(raw.subset(outside), bond_gap, 3, walls=walls(raw.subset(outside)))
-    touching = jd.detect_contacts(packing, walls(packing), contact_tol=bond_gap)
-    bottom, top = (touching.i[touching.j == packing.n + k] for k in (0, 1))
-    topology = jd.detect_contacts(packing, contact_tol=bond_gap)
-    fixed = np.zeros((topology.n_bodies, 3), dtype=bool)
-    fixed[bottom] = fixed[top] = True
-    system = jd.spfc_system(topology, fixed=fixed)
+    block = raw.subset(outside)
+    packing = remove_floating(block, bond_gap, 3, walls=[jd.platen(block, "bottom"), jd.platen(block, "top")])
+    system, (_, top, _, _), _ = glued_platens(packing, bond_gap)
     check_supports(system, jd.spfc_params(system, 1.0, 1.0))  # named errors, not NaN, for loose disks
     distance = np.linalg.norm(packing.x[None] - tunnel.gauge_points()[:, None], axis=2)
     nearest = np.argsort(distance, axis=1)[:, :GAUGE_DISKS]  # on the opening's surface, about its point
     weights = np.zeros((4, packing.n))
     np.put_along_axis(weights, nearest, 1.0 / GAUGE_DISKS, axis=1)
     weights = jnp.asarray(weights)
-    path = np.zeros((tunnel.steps, topology.n_bodies, 3))
+    path = np.zeros((tunnel.steps, system.n_bodies, 3))
     path[:, top, 1] = -tunnel.platen_path()[:, None]
 
     def run(kn, kt):

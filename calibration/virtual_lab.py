@@ -41,6 +41,20 @@ def periodic_elastic_test(topology):
 PAST_PEAK = 0.2  # a platen run stops when its load has fallen this fraction below its peak
 
 
+def glued_platens(packing, bond_gap):
+    """``(system, faces, height)``: the SPFC system of ``packing`` (bonds across gaps up to
+    ``bond_gap``) with every DOF of the disks touching its bottom and top faces prescribed
+    (rigid platens glued to them); ``faces``: the disk indices touching the bottom, top,
+    left and right faces; ``height``: between the bottom and top faces."""
+    walls = [jd.platen(packing, side) for side in ("bottom", "top", "left", "right")]
+    touching = jd.detect_contacts(packing, walls, contact_tol=bond_gap)
+    faces = tuple(touching.i[touching.j == packing.n + k] for k in range(4))
+    topology = jd.detect_contacts(packing, contact_tol=bond_gap)
+    fixed = np.zeros((topology.n_bodies, 3), dtype=bool)
+    fixed[faces[0]] = fixed[faces[1]] = True
+    return jd.spfc_system(topology, fixed=fixed), faces, float(walls[1].point[1] - walls[0].point[1])
+
+
 def _platen_run(packing, bond_gap, width, fractions, confinement=0.0):
     """``(run, top, height)``: ``packing`` squeezed between rigid platens glued to the
     disks that touch its bottom and top faces (their DOFs prescribed: the bottom held,
@@ -55,14 +69,7 @@ def _platen_run(packing, bond_gap, width, fractions, confinement=0.0):
     from jaxdem.contact import bond_params
     from jaxdem.solve.incremental import LoadPath, run_spfc
 
-    walls = [jd.platen(packing, side) for side in ("bottom", "top", "left", "right")]
-    touching = jd.detect_contacts(packing, walls, contact_tol=bond_gap)
-    bottom, top, left, right = (touching.i[touching.j == packing.n + k] for k in range(4))
-    topology = jd.detect_contacts(packing, contact_tol=bond_gap)
-    fixed = np.zeros((topology.n_bodies, 3), dtype=bool)
-    fixed[bottom] = fixed[top] = True
-    system = jd.spfc_system(topology, fixed=fixed)
-    height = float(walls[1].point[1] - walls[0].point[1])
+    system, (bottom, top, left, right), height = glued_platens(packing, bond_gap)
     unit = np.zeros((len(fractions), system.n_bodies, 3))
     unit[:, top, 1] = -np.asarray(fractions)[:, None] * height
     unit = jnp.asarray(unit)
@@ -73,7 +80,7 @@ def _platen_run(packing, bond_gap, width, fractions, confinement=0.0):
     load = jnp.asarray(load)
 
     def run(kn, kt, tensile, cohesion, tan_phi, strain):
-        law = bond_params(topology.n_contacts, kn=kn, kt=kt, tensile=tensile, cohesion=cohesion, tan_phi=tan_phi,
+        law = bond_params(system.n_contacts, kn=kn, kt=kt, tensile=tensile, cohesion=cohesion, tan_phi=tan_phi,
                           width=width)
         return run_spfc(system, law, LoadPath(load, strain * unit), stop_after_drop=PAST_PEAK)
 
