@@ -26,7 +26,7 @@ def main(argv=None) -> int:
     demo = sub.add_parser("demo", help="the main job: calibrate SPFC springs and bonds of a granite (minutes)")
     demo.add_argument("--out", type=Path, default=Path("out/granite"))
     demo.add_argument("--lab", type=Path, default=None, help="lab file (default: the shipped granite)")
-    demo.add_argument("--small", action="store_true", help="small virtual tests (seconds, less accurate)")
+    demo.add_argument("--small", action="store_true", help="smaller virtual tests (less accurate; as in the tests)")
     args = parser.parse_args(argv)
     if args.command == "demo":
         return _demo(args)

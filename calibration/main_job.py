@@ -81,7 +81,7 @@ class Material:
         return uniaxial_test(specimen, **options), brazilian_test(disc, **options)
 
 
-# for the tests and a quick look (``--small``): a minute instead of two
+# smaller virtual tests, for the test suite and ``--small``
 SMALL = Material(cell=150, specimen=40, disc=40, fraction=0.76, ratios=(0.3, 1.0))
 
 
