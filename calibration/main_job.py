@@ -148,18 +148,16 @@ def run_main_job(out, lab=LAB, material: Material = Material(), tunnel: Tunnel |
     stages["strength"] = fit_strengths(ucs, bts, kn, kt, material.tan_phi, strength_target, sigma_s,
                                        {"tensile": n_plus, "cohesion": 2.0 * n_plus}, out, max_steps, key,
                                        material.ratios)
-    strengths = stages["strength"]["model"]
+    results = stages["strength"]["results"]  # the virtual tests at the fitted bonds
 
-    fitted = stages["strength"]["result"].values
+    springs_1 = [stages["scaled_model"]["result"].values[k] for k in ("kn", "kt")]
     summary = {
-        "gauges": (lab_gauges, np.asarray(run_gauges(*(stages["scaled_model"]["result"].values[k]
-                                                        for k in ("kn", "kt")))), np.asarray(run_gauges(kn, kt))),
-        "elastic_of_stage1": np.asarray(elastic(*(stages["scaled_model"]["result"].values[k] for k in ("kn", "kt")))),
+        "gauges": (lab_gauges, np.asarray(run_gauges(*springs_1)), np.asarray(run_gauges(kn, kt))),
+        "elastic_of_stage1": np.asarray(elastic(*springs_1)),
         "elastic": np.asarray(elastic(kn, kt)),
-        "strength": np.asarray(strengths(fitted)),
+        "strength": np.array([float(test.strength(r)) for test, r in zip((ucs, bts), results)]),
         "strength_target": np.asarray(strength_target),
-        "curves": {name: _curve(test, test(kn, kt, fitted["tensile"], fitted["cohesion"], material.tan_phi))
-                   for name, test in (("uniaxial", ucs), ("Brazilian", bts))},
+        "curves": {name: _curve(test, r) for name, test, r in zip(("uniaxial", "Brazilian"), (ucs, bts), results)},
         "disks": {"scaled model": tunnel_packing.n, "periodic cell": cell.n_disks, "UCS specimen": ucs.packing.n,
                   "Brazilian disc": bts.packing.n},
     }
@@ -172,7 +170,8 @@ def fit_strengths(ucs, bts, kn, kt, tan_phi, target, sigma, start, out, max_step
     """Fit the bond strengths ``tensile, cohesion`` (log) so that the virtual tests ``ucs``
     and ``bts`` (:class:`~calibration.virtual_lab.PlatenTest`) give ``target`` (UCS, BTS)
     within ``sigma``, springs ``kn, kt`` fixed. Returns the stage dict (with ``model``:
-    bonds -> (UCS, BTS), ``ratio_scan`` and ``relocations``).
+    bonds -> (UCS, BTS), ``results``: the two incremental runs at the fitted bonds,
+    ``ratio_scan`` and ``relocations``).
 
     The peak loads are only piecewise smooth in the bonds (a bond more or less breaks
     before the peak), so a local fit from a poor start stalls. The start comes from
@@ -207,10 +206,11 @@ def fit_strengths(ucs, bts, kn, kt, tan_phi, target, sigma, start, out, max_step
                        max_steps, key, stall=STALL)
         start = stage["result"].values
         args = (kn, kt, start["tensile"], start["cohesion"], tan_phi)
-        if ucs.bracketed(ucs(*args)) and bts.bracketed(bts(*args)):
+        results = (ucs(*args), bts(*args))
+        if ucs.bracketed(results[0]) and bts.bracketed(results[1]):
             break
     scan = [(r, float(u / b)) for r, (u, b) in scan]
-    return dict(stage, model=strengths, relocations=attempt, ratio_scan=scan)
+    return dict(stage, model=strengths, results=results, relocations=attempt, ratio_scan=scan)
 
 
 def _curve(test, result):

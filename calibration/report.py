@@ -7,6 +7,15 @@ from pathlib import Path
 import numpy as np
 
 
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
 def write_report(result, problem, out: Path) -> None:
     """Write ``report.md`` and ``history.png`` for a :class:`~calibration.fit.FitResult`."""
     lines = [f"# Fit report ({problem.method})", "", result.message, "", "## Targets", "",
@@ -19,11 +28,7 @@ def write_report(result, problem, out: Path) -> None:
     lines += ["", f"Flat directions: {result.flat_directions or 'none'}", "",
               f"Steps: {result.steps}, model evaluations: {result.evaluations}, converged: {result.converged}", ""]
     (out / "report.md").write_text("\n".join(lines))
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = _plt()
     fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(10, 4))
     steps = [h["step"] for h in result.history]
     if steps:
@@ -38,15 +43,6 @@ def write_report(result, problem, out: Path) -> None:
     ax2.legend()
     fig.savefig(out / "history.png", dpi=110, bbox_inches="tight")
     plt.close(fig)
-
-
-def _plt():
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
 
 
 def write_main_job_report(out: Path, stages: dict, summary: dict, material, tunnel, elastic_target) -> None:

@@ -87,9 +87,9 @@ def spfc_tunnel(tunnel: Tunnel, mean_radius: float = 5e-3, seed: int = 0, bond_g
     of the :data:`GAUGE_DISKS` disks nearest to its point (on the opening's surface)."""
     from jaxdem.geometry import random_packing, remove_floating
     from jaxdem.models.checks import check_supports
+    from jaxdem.solve.static import solve_static
 
     from .virtual_lab import glued_platens
-    from jaxdem.solve.static import solve_static
 
     n = int(round(0.8 * tunnel.width**2 / (np.pi * 1.03 * mean_radius**2)))  # E[r^2] = 1.03 (dispersity 0.3)
     raw = random_packing(n, fraction=0.82, seed=seed)

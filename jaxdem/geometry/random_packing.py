@@ -214,11 +214,11 @@ def random_disc(n: int, flat: float = 0.35, fraction: float = 0.80, bond_gap: fl
     disks); cleaned as :func:`random_specimen`."""
     from .walls import platen
 
-    disc = np.pi * (1.0 - 2.0 * (flat - np.sin(flat) * np.cos(flat)) / np.pi)  # flattened disc / R^2
-    radius = np.sqrt(np.pi * n / (fraction * disc))  # in mean disk radii
-    box_n = int(round(n * 4.0 * np.cos(flat) / disc * (radius / (radius - 1.0)) ** 2))  # rim layer lost
+    area = np.pi - 2.0 * (flat - np.sin(flat) * np.cos(flat))  # of the flattened disc, in R^2
+    estimate = np.sqrt(np.pi * n / (fraction * area))  # R in mean disk radii
+    box_n = int(round(n * 4.0 * np.cos(flat) / area * (estimate / (estimate - 1.0)) ** 2))  # rim layer lost
     x, r, box = _grow(box_n, fraction, aspect=np.cos(flat), seed=seed, **options)
-    centre, radius = 0.5 * box, 0.5 * box[0]
-    inside = np.linalg.norm(x - centre, axis=1) + r <= radius
+    centre = 0.5 * box
+    inside = np.linalg.norm(x - centre, axis=1) + r <= 0.5 * box[0]
     disc = Packing(x[inside] - centre, r[inside])
     return remove_floating(disc, bond_gap, 2, walls=[platen(disc, "bottom"), platen(disc, "top")])

@@ -416,14 +416,15 @@ def run_increments(model: ContactModel, law: BondParams, path: LoadPath, solver:
         reaction = (jnp.where(model.free, 0.0, internal) * model.force_unit).reshape(model.shape)
         out = ((u_out * model.dof_unit).reshape(model.shape), F * model.contact_unit, reaction,
                intact_fraction(st_out.kappa, law.width), ok, it, res)
+        if stop_after_drop is None:
+            return (u_out, st_out, ok, peak), out
         load = jax.lax.stop_gradient(jnp.where(moving, jnp.abs(reaction.reshape(-1) @ direction),
                                                jnp.linalg.norm(reaction)))
         peak = jnp.maximum(peak, load)
-        go_on = ok if stop_after_drop is None else ok & (load >= (1.0 - stop_after_drop) * peak)
-        return (u_out, st_out, go_on, peak), out
+        return (u_out, st_out, ok & (load >= (1.0 - stop_after_drop) * peak), peak), out
 
-    direction = (path.prescribed[-1] - path.prescribed[0]).reshape(-1)
-    direction = jnp.where(model.free, 0.0, direction)
+    # the support load that stop_after_drop follows: along the prescribed motion
+    direction = jnp.where(model.free, 0.0, (path.prescribed[-1] - path.prescribed[0]).reshape(-1))
     moving = jnp.linalg.norm(direction) > 0
     direction = direction / jnp.where(moving, jnp.linalg.norm(direction), 1.0)
     u_start = jnp.zeros(model.n_dof)
