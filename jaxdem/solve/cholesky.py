@@ -14,7 +14,8 @@ the forward factor instead of factorising again. Every solve takes one step of
 iterative refinement (``x += K^-1 (b - K x)`` with the same factor): it costs a
 sparse mat-vec and a back-substitution and brings the residual of stiff,
 penalty-dominated systems (FHEM with ``alpha = 1e6``) from ~1e-8 to round-off. ``vmap`` runs the callbacks
-sequentially, one factorisation per batch member. A matrix that is not positive
+in one host call: right-hand sides sharing a matrix are solved together as the
+columns of one back-substitution, other batch members one factorisation each. A matrix that is not positive
 definite yields NaN, which the checked front end reports.
 
 Shapes: ``rows, cols: (nnz,) int32`` (both triangles), ``values: (nnz,)``,
@@ -58,14 +59,13 @@ def _factor(n, rows, cols, values):
 
 def _solver_for(n, rows, cols, values):
     """The cached factor of this exact matrix, or a new one."""
-    # callback buffers are read-only; cholespy wants writable C arrays
-    rows, cols = np.array(rows, dtype=np.int32), np.array(cols, dtype=np.int32)
-    values = np.array(values)
-    key = (n, values.dtype.str, values.size, hash(values.tobytes()), hash(rows.tobytes()), hash(cols.tobytes()))
+    key = (n, values.dtype.str, values.size, hash(values.tobytes()))
     hit = _cache.get(key)
     if hit is not None and np.array_equal(hit[0], values) and np.array_equal(hit[1], rows) and np.array_equal(hit[2], cols):
         _cache.move_to_end(key)
         return hit[3]
+    # callback buffers are read-only; cholespy wants writable C arrays
+    rows, cols, values = np.array(rows, dtype=np.int32), np.array(cols, dtype=np.int32), np.array(values)
     solver = _factor(n, rows, cols, values)
     if solver is not None:
         solver = (solver, scipy.sparse.csr_matrix((values, (rows, cols)), shape=(n, n)))
@@ -75,16 +75,32 @@ def _solver_for(n, rows, cols, values):
     return solver
 
 
-def _host_solve(rows, cols, values, rhs):
-    solver = _solver_for(rhs.shape[0], rows, cols, values)
+def _solve_columns(rows, cols, values, b):
+    """``K^{-1} b`` for ``b`` ``(n, k)``: one factor (cached), one step of refinement."""
+    solver = _solver_for(b.shape[0], rows, cols, values)
     if solver is None:
-        return np.full(rhs.shape, np.nan, dtype=rhs.dtype)
+        return np.full(b.shape, np.nan, dtype=b.dtype)
     factor, K = solver
-    b = np.array(rhs, dtype=rhs.dtype)
+    b = np.array(b, dtype=b.dtype, order="C")
     x, dx = np.zeros_like(b), np.zeros_like(b)
     factor.solve(b, x)
     factor.solve(np.ascontiguousarray(b - K @ x, dtype=b.dtype), dx)  # iterative refinement
     return x + dx
+
+
+def _host_solve(rows, cols, values, rhs):
+    """Host side of :func:`cholesky_solve`. Under ``vmap`` (``expand_dims``) the arguments
+    carry leading batch axes (size 1 where unbatched): right-hand sides that share one
+    matrix are solved together as columns, others one matrix at a time."""
+    lead = np.broadcast_shapes(rows.shape[:-1], cols.shape[:-1], values.shape[:-1], rhs.shape[:-1])
+    n = rhs.shape[-1]
+    b = np.broadcast_to(rhs, lead + (n,)).reshape(-1, n)
+    if values.size == values.shape[-1] and rows.size == rows.shape[-1] and cols.size == cols.shape[-1]:
+        x = _solve_columns(rows.reshape(-1), cols.reshape(-1), values.reshape(-1), b.T).T
+    else:
+        flat = [np.broadcast_to(a, lead + a.shape[-1:]).reshape(-1, a.shape[-1]) for a in (rows, cols, values)]
+        x = np.stack([_solve_columns(r, c, v, bk[:, None])[:, 0] for r, c, v, bk in zip(*flat, b)])
+    return x.reshape(lead + (n,)).astype(rhs.dtype)
 
 
 def cholesky_solve(rows, cols, values, rhs):
@@ -96,6 +112,6 @@ def cholesky_solve(rows, cols, values, rhs):
 
     def solve(_, b):
         return jax.pure_callback(_host_solve, jax.ShapeDtypeStruct(b.shape, b.dtype),
-                                 rows, cols, values, b, vmap_method="sequential")
+                                 rows, cols, values, b, vmap_method="expand_dims")
 
     return jax.lax.custom_linear_solve(matvec, rhs, solve, symmetric=True)

@@ -1,0 +1,161 @@
+"""Monte Carlo strength studies of brittle bonded specimens (random bond strengths).
+
+A :class:`BrittleSpecimen` is a specimen between glued platens (the set-up of
+:mod:`calibration.virtual_lab`) solved by the sequentially linear analysis of
+:mod:`jaxdem.solve.sequential`: the strength of the hard brittle bond law exactly, one
+linear solve per break, no increment size to choose and one compilation for every
+strength field. :func:`strength_realisation` turns it into the ``realise(key)`` of
+:func:`jaxdem.montecarlo.run_study`: a random tensile strength (and cohesion) per bond
+from :mod:`jaxdem.random_fields`, i.i.d. or spatially correlated, and the measures of
+one test:
+
+- ``strength``: BTS ``2 P / (pi D)`` or UCS ``P / w`` at the peak load ``P``;
+- ``first_crack``: the same at the first broken bond (the weakest-link strength);
+- ``peak_step``: breaks up to the peak (``steps - 1`` means the run stopped before it:
+  raise ``steps``);
+- crack summary at the peak: ``broken`` bonds, ``tensile_fraction`` of them broken in
+  tension, ``crack_spread`` their rms distance from the loading axis over the specimen's
+  half width (a central splitting crack has a small spread).
+
+:func:`size_effect` runs one study per specimen size and fits the size exponent.
+"""
+
+from __future__ import annotations
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+from jaxtyping import Array, Bool, Float, Int
+
+import jaxdem as jd
+from jaxdem.random_fields import CorrelatedNormal, sample
+from jaxdem.solve.sequential import flexibility_matrix, sequentially_linear
+
+from .virtual_lab import glued_platens
+
+
+PAST_PEAK = 0.2  # the strength is the peak before the load first falls this fraction below it
+
+
+class BrittleSpecimen(eqx.Module):
+    """A packing between platens, the top one moved by one unit along ``direction``
+    (-1 compression, +1 tension), solved by SLA.
+
+    Arrays: ``top`` the top platen's disks, ``points`` ``(nc, 2)`` the contact points;
+    ``stress_per_load`` converts the platen load to the strength measure (``2 / (pi D)``
+    for a disc, ``1 / w`` for a block); ``half_width`` normalises the crack spread."""
+
+    system: jd.SPFCSystem
+    unit: Float[Array, "nb 3"]
+    top: Int[Array, " ntop"]
+    points: Float[Array, "nc 2"]
+    breakable: Bool[Array, " nc"]
+    stress_per_load: float = eqx.field(static=True)
+    half_width: float = eqx.field(static=True)
+    direction: float = eqx.field(static=True)
+    steps: int = eqx.field(static=True)
+
+    @property
+    def n_bonds(self) -> int:
+        return self.system.n_contacts
+
+    def run(self, kn, kt, tensile, cohesion, tan_phi, flexibility=None):
+        """The :class:`~jaxdem.solve.sequential.SequentialResult` of ``steps`` breaks
+        (``flexibility``: :meth:`flexibility` at these ``kn, kt``, for speed)."""
+        return sequentially_linear(
+            self.system, kn, kt, tensile, cohesion, tan_phi,
+            reading=lambda sol: self.direction * jnp.sum(sol.reaction[self.top, 1]), steps=self.steps,
+            prescribed=self.unit, breakable=self.breakable, flexibility=flexibility)
+
+    def flexibility(self, kn, kt):
+        """:func:`~jaxdem.solve.sequential.flexibility_matrix` of the specimen (jitted)."""
+        return eqx.filter_jit(flexibility_matrix)(self.system, kn, kt)
+
+    def measures(self, result) -> dict:
+        """The measures of the module docstring from one run."""
+        load = result.load
+        dropped = load < (1.0 - PAST_PEAK) * jax.lax.cummax(load)
+        end = jnp.where(jnp.any(dropped), jnp.argmax(dropped), self.steps)
+        upto = jnp.arange(self.steps) < end
+        peak = jnp.argmax(jnp.where(upto, load, -jnp.inf))
+        upto = upto & (jnp.arange(self.steps) <= peak) & (result.mode >= 0)
+        broken = jnp.sum(upto)
+        x = self.points[result.broken, 0]
+        return {
+            "strength": self.stress_per_load * load[peak],
+            "first_crack": self.stress_per_load * result.first_crack,
+            "peak_step": peak,
+            "bracketed": jnp.any(dropped),
+            "broken": broken,
+            "tensile_fraction": jnp.sum(upto & (result.mode == 0)) / jnp.maximum(broken, 1),
+            "crack_spread": jnp.sqrt(jnp.sum(jnp.where(upto, x**2, 0.0)) / jnp.maximum(broken, 1)) / self.half_width,
+        }
+
+
+def _specimen(packing, bond_gap, steps, stress_per_load, direction, sliding):
+    system, (_, top, _, _), _ = glued_platens(packing, bond_gap, sliding)
+    topology = jd.detect_contacts(packing, contact_tol=bond_gap)
+    unit = np.zeros((system.n_bodies, 3))
+    unit[top, 1] = direction
+    held = ~np.asarray(system.free).reshape(system.n_bodies, 3).any(axis=1)
+    breakable = ~(held[topology.i] & held[topology.j])  # a bond inside a glued platen carries nothing
+    half_width = float(np.max(np.abs(packing.x[:, 0] - packing.x[:, 0].mean()) + packing.r))
+    return BrittleSpecimen(system, jnp.asarray(unit), jnp.asarray(top), jnp.asarray(topology.point),
+                           jnp.asarray(breakable), float(stress_per_load), half_width, float(direction), int(steps))
+
+
+def _span(packing):
+    return float(packing.x[:, 0].max() - packing.x[:, 0].min() + 2.0 * packing.r.mean())
+
+
+def brazilian_specimen(packing, bond_gap: float = 1e-6, steps: int = 64) -> BrittleSpecimen:
+    """The Brazilian test of a flattened disc centred at the origin (``lattice_disc``,
+    ``geometry.random_disc``) between glued platens; ``strength`` is the BTS
+    ``2 P / (pi D)``."""
+    diameter = float(2.0 * np.max(np.linalg.norm(packing.x, axis=1) + packing.r))
+    return _specimen(packing, bond_gap, steps, 2.0 / (np.pi * diameter), -1.0, sliding=False)
+
+
+def uniaxial_specimen(packing, bond_gap: float = 1e-6, steps: int = 64) -> BrittleSpecimen:
+    """Uniaxial compression of a block (``triangular_packing``, ``geometry.random_specimen``)
+    between glued platens; ``strength`` is the UCS ``P / w``."""
+    return _specimen(packing, bond_gap, steps, 1.0 / _span(packing), -1.0, sliding=False)
+
+
+def tension_specimen(packing, bond_gap: float = 1e-6, steps: int = 64) -> BrittleSpecimen:
+    """Direct tension of a block between frictionless platens (the face disks held in
+    ``u_y`` only: a uniform stress state in a lattice block, no grip corners);
+    ``strength`` is the tensile strength ``P / w``."""
+    return _specimen(packing, bond_gap, steps, 1.0 / _span(packing), 1.0, sliding=True)
+
+
+def _field(key, value, n, correlated):
+    """``value`` per bond: a number as it is, a distribution sampled from ``key``."""
+    return value if not hasattr(value, "from_normal") else sample(key, value, n, correlated)
+
+
+def strength_realisation(specimen: BrittleSpecimen, kn, kt, tensile, cohesion, tan_phi,
+                         correlation_length: float | None = None, dense: bool = True):
+    """``(realise, shared)`` for :func:`jaxdem.montecarlo.run_study`: ``realise(key,
+    *shared)`` returns the measures of the module docstring.
+
+    ``tensile`` and ``cohesion`` are numbers or distributions
+    (:class:`~jaxdem.random_fields.Weibull`, :class:`~jaxdem.random_fields.LogNormal`),
+    sampled independently per bond from two subkeys of the realisation's key, with the
+    exponential spatial correlation of ``correlation_length`` (packing units) if given.
+    With ``dense`` the specimen's flexibility matrix is computed once here and shared by
+    every realisation (``n_dof^2`` floats); without, every break costs two sparse
+    back-substitutions.
+    """
+    correlated = None if correlation_length is None else CorrelatedNormal(
+        np.asarray(specimen.points), correlation_length)
+
+    def realise(key, *flexibility):
+        k_t, k_c = jax.random.split(key)
+        n = specimen.n_bonds
+        result = specimen.run(kn, kt, _field(k_t, tensile, n, correlated), _field(k_c, cohesion, n, correlated),
+                              tan_phi, *flexibility)
+        return specimen.measures(result)
+
+    return realise, ((specimen.flexibility(kn, kt),) if dense else ())
