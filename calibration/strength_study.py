@@ -93,20 +93,22 @@ class BrittleSpecimen(eqx.Module):
         }
 
 
-def _specimen(packing, bond_gap, steps, stress_per_load, direction, sliding):
-    system, (_, top, _, _), _ = glued_platens(packing, bond_gap, sliding)
-    topology = jd.detect_contacts(packing, contact_tol=bond_gap)
+def _brittle(system, topology, top, stress_per_load, half_width, direction, steps):
+    """The :class:`BrittleSpecimen` of ``system`` whose ``top`` disks move by ``direction``."""
     unit = np.zeros((system.n_bodies, 3))
     unit[top, 1] = direction
     held = ~np.asarray(system.free).reshape(system.n_bodies, 3).any(axis=1)
     breakable = ~(held[topology.i] & held[topology.j])  # a bond inside a glued platen carries nothing
-    half_width = float(np.max(np.abs(packing.x[:, 0] - packing.x[:, 0].mean()) + packing.r))
     return BrittleSpecimen(system, jnp.asarray(unit), jnp.asarray(top), jnp.asarray(topology.point),
-                           jnp.asarray(breakable), float(stress_per_load), half_width, float(direction), int(steps))
+                           jnp.asarray(breakable), float(stress_per_load), float(half_width), float(direction),
+                           int(steps))
 
 
-def _span(packing):
-    return float(packing.x[:, 0].max() - packing.x[:, 0].min() + 2.0 * packing.r.mean())
+def _between_platens(packing, bond_gap, steps, stress_per_load):
+    system, (_, top, _, _), _ = glued_platens(packing, bond_gap)
+    half_width = np.max(np.abs(packing.x[:, 0] - packing.x[:, 0].mean()) + packing.r)
+    return _brittle(system, jd.detect_contacts(packing, contact_tol=bond_gap), top, stress_per_load, half_width,
+                    -1.0, steps)
 
 
 def brazilian_specimen(packing, bond_gap: float = 1e-6, steps: int = 64) -> BrittleSpecimen:
@@ -114,20 +116,32 @@ def brazilian_specimen(packing, bond_gap: float = 1e-6, steps: int = 64) -> Brit
     ``geometry.random_disc``) between glued platens; ``strength`` is the BTS
     ``2 P / (pi D)``."""
     diameter = float(2.0 * np.max(np.linalg.norm(packing.x, axis=1) + packing.r))
-    return _specimen(packing, bond_gap, steps, 2.0 / (np.pi * diameter), -1.0, sliding=False)
+    return _between_platens(packing, bond_gap, steps, 2.0 / (np.pi * diameter))
 
 
 def uniaxial_specimen(packing, bond_gap: float = 1e-6, steps: int = 64) -> BrittleSpecimen:
     """Uniaxial compression of a block (``triangular_packing``, ``geometry.random_specimen``)
     between glued platens; ``strength`` is the UCS ``P / w``."""
-    return _specimen(packing, bond_gap, steps, 1.0 / _span(packing), -1.0, sliding=False)
+    span = float(packing.x[:, 0].max() - packing.x[:, 0].min() + 2.0 * packing.r.mean())
+    return _between_platens(packing, bond_gap, steps, 1.0 / span)
 
 
-def tension_specimen(packing, bond_gap: float = 1e-6, steps: int = 64) -> BrittleSpecimen:
-    """Direct tension of a block between frictionless platens (the face disks held in
-    ``u_y`` only: a uniform stress state in a lattice block, no grip corners);
-    ``strength`` is the tensile strength ``P / w``."""
-    return _specimen(packing, bond_gap, steps, 1.0 / _span(packing), 1.0, sliding=True)
+def tension_strip(nx: int, ny: int, steps: int = 64) -> BrittleSpecimen:
+    """Direct tension of a strip of the triangular lattice (radius 1), ``nx`` disks wide
+    and periodic across its width, ``ny`` rows (even) high, its bottom and top rows glued
+    to platens pulled apart. The strain is uniform (``u_x = 0``, ``u_y`` linear: the
+    affine state of the lattice, no free edges and no grip corners), so with equal bond
+    strengths every inclined bond reaches its strength at the same load at every size;
+    ``strength`` is the tensile strength ``P / (2 nx)``."""
+    from jaxdem.geometry.lattice import triangular_periodic_cell
+
+    packing, cell = triangular_periodic_cell(nx, ny)
+    topology = jd.detect_contacts(packing, contact_tol=1e-6, cell=np.array([cell[0], 4.0 * cell[1]]))
+    y = packing.x[:, 1]
+    fixed = np.zeros((packing.n, 3), dtype=bool)
+    fixed[(y < y.min() + 0.5) | (y > y.max() - 0.5)] = True
+    top = np.flatnonzero(y > y.max() - 0.5)
+    return _brittle(jd.spfc_system(topology, fixed=fixed), topology, top, 1.0 / cell[0], cell[0] / 2.0, 1.0, steps)
 
 
 def _field(key, value, n, correlated):

@@ -41,21 +41,17 @@ def periodic_elastic_test(topology):
 PAST_PEAK = 0.2  # a platen run stops when its load has fallen this fraction below its peak
 
 
-def glued_platens(packing, bond_gap, sliding: bool = False):
+def glued_platens(packing, bond_gap):
     """``(system, faces, height)``: the SPFC system of ``packing`` (bonds across gaps up to
     ``bond_gap``) with every DOF of the disks touching its bottom and top faces prescribed
-    (rigid platens glued to them), or with ``sliding`` only their ``u_y`` (frictionless
-    platens; the first bottom disk is held in ``u_x`` too); ``faces``: the disk indices
-    touching the bottom, top, left and right faces; ``height``: between the bottom and top
-    faces."""
+    (rigid platens glued to them); ``faces``: the disk indices touching the bottom, top,
+    left and right faces; ``height``: between the bottom and top faces."""
     walls = [jd.platen(packing, side) for side in ("bottom", "top", "left", "right")]
     touching = jd.detect_contacts(packing, walls, contact_tol=bond_gap)
     faces = tuple(touching.i[touching.j == packing.n + k] for k in range(4))
     topology = jd.detect_contacts(packing, contact_tol=bond_gap)
     fixed = np.zeros((topology.n_bodies, 3), dtype=bool)
-    held = slice(1, 2) if sliding else slice(None)
-    fixed[faces[0], held] = fixed[faces[1], held] = True
-    fixed[faces[0][0], 0] = True
+    fixed[faces[0]] = fixed[faces[1]] = True
     return jd.spfc_system(topology, fixed=fixed), faces, float(walls[1].point[1] - walls[0].point[1])
 
 

@@ -12,8 +12,10 @@ they are neither copied per realisation nor baked into the compiled program).
 - **chunks**: ``jax.vmap`` over ``chunk`` realisations at a time (memory is bounded by
   one chunk), one compilation serving every chunk, progress through ``tqdm``;
 - **devices**: with ``devices`` (a list, or ``"all"``) each chunk is split over a 1D
-  :class:`jax.sharding.Mesh` along the realisation axis (``NamedSharding``; the chunk is
-  rounded up to a multiple of the device count). On one host that is several GPUs, or
+  :class:`jax.sharding.Mesh` along the realisation axis (``NamedSharding`` keys,
+  ``jax.shard_map`` of the batched function, so every device maps its own slice,
+  host callbacks of the sparse solvers included, and ``shared`` arrays are replicated;
+  the chunk is rounded up to a multiple of the device count). On one host that is several GPUs, or
   CPU devices forced with ``XLA_FLAGS=--xla_force_host_platform_device_count=K``.
   Multi-host: call ``jax.distributed.initialize()`` on every process first; then
   ``jax.devices()`` spans the hosts, every process runs :func:`run_study` with the same
@@ -168,7 +170,11 @@ def run_study(realise, n: int, seed: int = 0, chunk: int = 32, store=None, finge
         sharding, replicated = NamedSharding(mesh, PartitionSpec(AXIS)), NamedSharding(mesh, PartitionSpec())
         place = lambda k: jax.device_put(k, sharding)  # noqa: E731
         shared = tuple(jax.device_put(a, replicated) for a in shared)
-        compiled_fn = jax.jit(batched, in_shardings=(sharding,) + (replicated,) * len(shared), out_shardings=sharding)
+        # shard_map: every device maps its own slice of keys (host callbacks included),
+        # with no cross-device communication
+        local = jax.shard_map(batched, mesh=mesh, in_specs=(PartitionSpec(AXIS),) + (PartitionSpec(),) * len(shared),
+                              out_specs=PartitionSpec(AXIS), check_vma=False)
+        compiled_fn = jax.jit(local)
 
     start = time.perf_counter()
     compiled = compiled_fn.lower(place(keys[:chunk] if n >= chunk else _pad(keys, chunk)), *shared).compile()

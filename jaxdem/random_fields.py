@@ -26,7 +26,7 @@ import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
-from jax.scipy.special import gammaln, log_ndtr
+from jax.scipy.special import gammaln, log_ndtr, ndtr
 from jaxtyping import Array, Float
 
 from .elements.kelvin import is_traced
@@ -45,9 +45,11 @@ class Weibull(eqx.Module):
         _check_positive(modulus=self.modulus, scale=self.scale)
 
     def from_normal(self, z):
-        """``s0 (-log(1 - Phi(z)))^(1/m)``, computed as ``-log Phi(-z)`` (no cancellation
-        in either tail)."""
-        return self.scale * (-log_ndtr(-z)) ** (1.0 / self.modulus)
+        """``s0 (-log(1 - Phi(z)))^(1/m)``, with ``-log(1 - Phi(z))`` as
+        ``-log1p(-Phi(z))`` in the lower tail (the weak bonds of a weakest link) and
+        ``-log Phi(-z)`` in the upper one: no cancellation in either."""
+        hazard = jnp.where(z < 0, -jnp.log1p(-ndtr(jnp.minimum(z, 0.0))), -log_ndtr(-jnp.maximum(z, 0.0)))
+        return self.scale * hazard ** (1.0 / self.modulus)
 
     def mean(self):
         """``s0 Gamma(1 + 1/m)``."""

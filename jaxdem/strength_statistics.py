@@ -60,10 +60,10 @@ def weibull_fit(values, confidence: float = 0.9) -> WeibullFit:
 
     def score(m):
         w = np.exp(m * x)
-        return np.sum(w * x) / np.sum(w) + 1.0 / m - x.mean()
+        return np.sum(w * x) / np.sum(w) - 1.0 / m - x.mean()
 
     hi = 1.0
-    while score(hi) > 0:
+    while score(hi) < 0:
         hi *= 2.0
     m = brentq(score, 1e-6, hi, xtol=1e-12, rtol=1e-12)
     s0 = s.max() * np.mean(np.exp(m * x)) ** (1.0 / m)
