@@ -5,7 +5,11 @@ killed run continue with ``--resume``.
 
 ``python -m calibration demo --out DIR [--lab LAB.toml] [--small]``: the main job
 (:mod:`calibration.main_job`): SPFC springs and bonds of a granite from its lab data and
-an FHEM scaled model; a killed run resumes each stage from its checkpoint in ``DIR``."""
+an FHEM scaled model; a killed run resumes each stage from its checkpoint in ``DIR``.
+
+``python -m calibration study --out DIR [--specimen tension|brazilian] [--sizes 6,10,16,24]
+[--modulus M] [--n N] [--devices all]``: the Monte Carlo size-effect study
+(:mod:`calibration.size_effect`); a killed study resumes from ``DIR/store``."""
 
 from __future__ import annotations
 
@@ -27,9 +31,23 @@ def main(argv=None) -> int:
     demo.add_argument("--out", type=Path, default=Path("out/granite"))
     demo.add_argument("--lab", type=Path, default=None, help="lab file (default: the shipped granite)")
     demo.add_argument("--small", action="store_true", help="smaller virtual tests (less accurate; as in the tests)")
+    study = sub.add_parser("study", help="Monte Carlo strength and size effect of brittle lattice specimens")
+    study.add_argument("--out", type=Path, default=Path("out/study"))
+    study.add_argument("--specimen", choices=("tension", "brazilian"), default="tension")
+    study.add_argument("--sizes", default="6,10,16,24", help="comma-separated sizes (strip width or disc diameter, disks)")
+    study.add_argument("--modulus", type=float, default=8.0, help="Weibull modulus m of the bond strengths")
+    study.add_argument("--n", type=int, default=200, help="realisations per size")
+    study.add_argument("--seed", type=int, default=0)
+    study.add_argument("--chunk", type=int, default=16, help="realisations per vmap batch")
+    study.add_argument("--steps", type=int, default=48, help="bond breaks per realisation")
+    study.add_argument("--correlation", type=float, default=None, help="correlation length of the strength field")
+    study.add_argument("--devices", choices=("one", "all"), default="one",
+                       help="shard the realisations over all JAX devices")
     args = parser.parse_args(argv)
     if args.command == "demo":
         return _demo(args)
+    if args.command == "study":
+        return _study(args)
 
     from jaxdem.errors import JaxdemError
 
@@ -67,6 +85,24 @@ def _demo(args) -> int:
     print((args.out / "report.md").read_text())
     print(f"wrote {args.out}/report.md, result.json, gauges.png, strength.png, history.png")
     return 0  # done; report.md says which targets the material cannot reach
+
+
+def _study(args) -> int:
+    from jaxdem.errors import JaxdemError
+
+    from .size_effect import StudySetup, run_size_effect
+
+    setup = StudySetup(specimen=args.specimen, sizes=tuple(int(v) for v in args.sizes.split(",")),
+                       modulus=args.modulus, n=args.n, seed=args.seed, chunk=args.chunk, steps=args.steps,
+                       correlation_length=args.correlation)
+    try:
+        run_size_effect(setup, args.out, devices="all" if args.devices == "all" else None)
+    except JaxdemError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    print((args.out / "size_effect.md").read_text())
+    print(f"wrote {args.out}/size_effect.md, size_effect.json, histogram.png, weibull.png, size_effect.png")
+    return 0
 
 
 if __name__ == "__main__":

@@ -13,11 +13,19 @@ one test:
 - ``first_crack``: the same at the first broken bond (the weakest-link strength);
 - ``peak_step``: breaks up to the peak (``steps - 1`` means the run stopped before it:
   raise ``steps``);
+- ``bracketed``: whether the load fell :data:`PAST_PEAK` below the peak within the
+  ``steps`` breaks (otherwise ``strength`` is a lower bound: raise ``steps``);
 - crack summary at the peak: ``broken`` bonds, ``tensile_fraction`` of them broken in
   tension, ``crack_spread`` their rms distance from the loading axis over the specimen's
   half width (a central splitting crack has a small spread).
 
-:func:`size_effect` runs one study per specimen size and fits the size exponent.
+Random packings per realisation: :func:`specimen_ensemble` pads the specimens of many
+packings to one shape (fixed ghost disks and masked contact slots,
+``geometry.padded_with_ghosts``) and stacks them; :func:`ensemble_realisation` then maps
+realisation ``i`` to packing ``i`` and a fresh strength field, all in one compiled
+function (the packing is a batched input of :func:`jaxdem.montecarlo.run_study`).
+:mod:`calibration.size_effect` runs one study per specimen size and fits the size
+exponent.
 """
 
 from __future__ import annotations
@@ -26,7 +34,7 @@ import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
-from jaxtyping import Array, Bool, Float, Int
+from jaxtyping import Array, Bool, Float
 
 import jaxdem as jd
 from jaxdem.random_fields import CorrelatedNormal, sample
@@ -42,17 +50,19 @@ class BrittleSpecimen(eqx.Module):
     """A packing between platens, the top one moved by one unit along ``direction``
     (-1 compression, +1 tension), solved by SLA.
 
-    Arrays: ``top`` the top platen's disks, ``points`` ``(nc, 2)`` the contact points;
-    ``stress_per_load`` converts the platen load to the strength measure (``2 / (pi D)``
-    for a disc, ``1 / w`` for a block); ``half_width`` normalises the crack spread."""
+    Arrays: ``top`` ``(nb,)`` 1 on the top platen's disks, ``points`` ``(nc, 2)`` the
+    contact points; ``stress_per_load`` converts the platen load to the strength measure
+    (``2 / (pi D)`` for a disc, ``1 / w`` for a block); ``half_width`` normalises the
+    crack spread. All are array leaves, so specimens of one shape stack
+    (:func:`specimen_ensemble`)."""
 
     system: jd.SPFCSystem
     unit: Float[Array, "nb 3"]
-    top: Int[Array, " ntop"]
+    top: Float[Array, " nb"]
     points: Float[Array, "nc 2"]
     breakable: Bool[Array, " nc"]
-    stress_per_load: float = eqx.field(static=True)
-    half_width: float = eqx.field(static=True)
+    stress_per_load: Float[Array, ""]
+    half_width: Float[Array, ""]
     direction: float = eqx.field(static=True)
     steps: int = eqx.field(static=True)
 
@@ -65,7 +75,7 @@ class BrittleSpecimen(eqx.Module):
         (``flexibility``: :meth:`flexibility` at these ``kn, kt``, for speed)."""
         return sequentially_linear(
             self.system, kn, kt, tensile, cohesion, tan_phi,
-            reading=lambda sol: self.direction * jnp.sum(sol.reaction[self.top, 1]), steps=self.steps,
+            reading=lambda sol: self.direction * jnp.sum(self.top * sol.reaction[:, 1]), steps=self.steps,
             prescribed=self.unit, breakable=self.breakable, flexibility=flexibility)
 
     def flexibility(self, kn, kt):
@@ -97,33 +107,58 @@ def _brittle(system, topology, top, stress_per_load, half_width, direction, step
     """The :class:`BrittleSpecimen` of ``system`` whose ``top`` disks move by ``direction``."""
     unit = np.zeros((system.n_bodies, 3))
     unit[top, 1] = direction
+    jd.solve.solve(system, jd.spfc_params(system, 1.0, 1.0, prescribed=unit))  # named errors, not NaN, for mechanisms
+    top_mask = np.zeros(system.n_bodies)
+    top_mask[top] = 1.0
     held = ~np.asarray(system.free).reshape(system.n_bodies, 3).any(axis=1)
-    breakable = ~(held[topology.i] & held[topology.j])  # a bond inside a glued platen carries nothing
-    return BrittleSpecimen(system, jnp.asarray(unit), jnp.asarray(top), jnp.asarray(topology.point),
-                           jnp.asarray(breakable), float(stress_per_load), float(half_width), float(direction),
-                           int(steps))
+    breakable = ~(held[topology.i] & held[topology.j]) & topology.mask  # a glued platen's own bonds carry nothing
+    return BrittleSpecimen(system, jnp.asarray(unit), jnp.asarray(top_mask), jnp.asarray(topology.point),
+                           jnp.asarray(breakable), jnp.asarray(float(stress_per_load)), jnp.asarray(float(half_width)),
+                           float(direction), int(steps))
 
 
-def _between_platens(packing, bond_gap, steps, stress_per_load):
-    system, (_, top, _, _), _ = glued_platens(packing, bond_gap)
+def _between_platens(packing, bond_gap, steps, kind, capacity=None, length=None):
+    system, (_, top, _, _), _ = glued_platens(packing, bond_gap, capacity, length)
+    topology = jd.detect_contacts(packing, contact_tol=bond_gap)
+    if capacity is not None:
+        topology = jd.geometry.padded_with_ghosts(topology, *capacity)
     half_width = np.max(np.abs(packing.x[:, 0] - packing.x[:, 0].mean()) + packing.r)
-    return _brittle(system, jd.detect_contacts(packing, contact_tol=bond_gap), top, stress_per_load, half_width,
-                    -1.0, steps)
+    if kind == "brazilian":
+        stress_per_load = 2.0 / (np.pi * 2.0 * np.max(np.linalg.norm(packing.x, axis=1) + packing.r))
+    elif kind == "uniaxial":
+        stress_per_load = 1.0 / (packing.x[:, 0].max() - packing.x[:, 0].min() + 2.0 * packing.r.mean())
+    else:
+        raise ValueError(f"unknown specimen kind {kind!r}; use 'brazilian' or 'uniaxial'")
+    return _brittle(system, topology, top, stress_per_load, half_width, -1.0, steps)
 
 
 def brazilian_specimen(packing, bond_gap: float = 1e-6, steps: int = 64) -> BrittleSpecimen:
     """The Brazilian test of a flattened disc centred at the origin (``lattice_disc``,
     ``geometry.random_disc``) between glued platens; ``strength`` is the BTS
     ``2 P / (pi D)``."""
-    diameter = float(2.0 * np.max(np.linalg.norm(packing.x, axis=1) + packing.r))
-    return _between_platens(packing, bond_gap, steps, 2.0 / (np.pi * diameter))
+    return _between_platens(packing, bond_gap, steps, "brazilian")
 
 
 def uniaxial_specimen(packing, bond_gap: float = 1e-6, steps: int = 64) -> BrittleSpecimen:
     """Uniaxial compression of a block (``triangular_packing``, ``geometry.random_specimen``)
     between glued platens; ``strength`` is the UCS ``P / w``."""
-    span = float(packing.x[:, 0].max() - packing.x[:, 0].min() + 2.0 * packing.r.mean())
-    return _between_platens(packing, bond_gap, steps, 1.0 / span)
+    return _between_platens(packing, bond_gap, steps, "uniaxial")
+
+
+def specimen_ensemble(packings, kind: str, bond_gap: float = 0.15, steps: int = 64) -> BrittleSpecimen:
+    """The :class:`BrittleSpecimen` (``kind``: ``"brazilian"`` or ``"uniaxial"``) of every
+    packing, padded to the largest disk and contact counts (plus the ghosts needed for the
+    extra slots) with the common length unit of the mean radius, stacked along a leading
+    axis: one compiled study serves them all."""
+    capacity = jd.geometry.ghost_capacity([jd.detect_contacts(p, contact_tol=bond_gap) for p in packings])
+    length = float(np.mean(np.concatenate([p.r for p in packings])))
+    specimens = []
+    for index, packing in enumerate(packings):
+        try:
+            specimens.append(_between_platens(packing, bond_gap, steps, kind, capacity, length))
+        except jd.errors.JaxdemError as exc:
+            raise type(exc)(f"packing {index}: {exc}") from exc
+    return jax.tree.map(lambda *a: jnp.stack(a), *specimens)
 
 
 def tension_strip(nx: int, ny: int, steps: int = 64) -> BrittleSpecimen:
@@ -149,6 +184,12 @@ def _field(key, value, n, correlated):
     return value if not hasattr(value, "from_normal") else sample(key, value, n, correlated)
 
 
+def _strengths(key, specimen, tensile, cohesion, correlated):
+    k_t, k_c = jax.random.split(key)
+    n = specimen.n_bonds
+    return _field(k_t, tensile, n, correlated), _field(k_c, cohesion, n, correlated)
+
+
 def strength_realisation(specimen: BrittleSpecimen, kn, kt, tensile, cohesion, tan_phi,
                          correlation_length: float | None = None, dense: bool = True):
     """``(realise, shared)`` for :func:`jaxdem.montecarlo.run_study`: ``realise(key,
@@ -166,10 +207,20 @@ def strength_realisation(specimen: BrittleSpecimen, kn, kt, tensile, cohesion, t
         np.asarray(specimen.points), correlation_length)
 
     def realise(key, *flexibility):
-        k_t, k_c = jax.random.split(key)
-        n = specimen.n_bonds
-        result = specimen.run(kn, kt, _field(k_t, tensile, n, correlated), _field(k_c, cohesion, n, correlated),
-                              tan_phi, *flexibility)
-        return specimen.measures(result)
+        t, c = _strengths(key, specimen, tensile, cohesion, correlated)
+        return specimen.measures(specimen.run(kn, kt, t, c, tan_phi, *flexibility))
 
     return realise, ((specimen.flexibility(kn, kt),) if dense else ())
+
+
+def ensemble_realisation(kn, kt, tensile, cohesion, tan_phi):
+    """``realise(key, specimen)`` for :func:`jaxdem.montecarlo.run_study` with the stacked
+    :func:`specimen_ensemble` as its batched input: realisation ``i`` loads packing ``i``
+    with a fresh strength field (i.i.d.; arguments as :func:`strength_realisation`). Each
+    realisation factorises its own assembly (no shared flexibility)."""
+
+    def realise(key, specimen):
+        t, c = _strengths(key, specimen, tensile, cohesion, None)
+        return specimen.measures(specimen.run(kn, kt, t, c, tan_phi))
+
+    return realise

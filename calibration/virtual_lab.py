@@ -41,18 +41,25 @@ def periodic_elastic_test(topology):
 PAST_PEAK = 0.2  # a platen run stops when its load has fallen this fraction below its peak
 
 
-def glued_platens(packing, bond_gap):
+def glued_platens(packing, bond_gap, capacity=None, length=None):
     """``(system, faces, height)``: the SPFC system of ``packing`` (bonds across gaps up to
     ``bond_gap``) with every DOF of the disks touching its bottom and top faces prescribed
     (rigid platens glued to them); ``faces``: the disk indices touching the bottom, top,
-    left and right faces; ``height``: between the bottom and top faces."""
+    left and right faces; ``height``: between the bottom and top faces. With ``capacity``
+    ``(n_disks, n_contacts)`` the system is padded with fixed ghost disks
+    (``geometry.padded_with_ghosts``) and uses the solver length unit ``length``, so
+    that systems of several packings can be stacked."""
     walls = [jd.platen(packing, side) for side in ("bottom", "top", "left", "right")]
     touching = jd.detect_contacts(packing, walls, contact_tol=bond_gap)
     faces = tuple(touching.i[touching.j == packing.n + k] for k in range(4))
     topology = jd.detect_contacts(packing, contact_tol=bond_gap)
+    if capacity is not None:
+        topology = jd.geometry.padded_with_ghosts(topology, *capacity)
     fixed = np.zeros((topology.n_bodies, 3), dtype=bool)
     fixed[faces[0]] = fixed[faces[1]] = True
-    return jd.spfc_system(topology, fixed=fixed), faces, float(walls[1].point[1] - walls[0].point[1])
+    fixed[packing.n:] = True
+    return (jd.spfc_system(topology, fixed=fixed, length=length), faces,
+            float(walls[1].point[1] - walls[0].point[1]))
 
 
 def _platen_run(packing, bond_gap, width, fractions, confinement=0.0):

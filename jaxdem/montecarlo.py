@@ -1,10 +1,12 @@
 """The Monte Carlo driver: many realisations of one pure function, chunked, sharded, resumable.
 
-A study is ``realise(key, *shared) -> dict of arrays``: a pure, jittable function of one
-JAX PRNG key (a random bond field of :mod:`jaxdem.random_fields` on a fixed specimen, a
-weakest-link chain, a fibre bundle...) and of ``shared`` arrays that every realisation
-reads (a specimen's flexibility matrix: passed as arguments, not closed over, so that
-they are neither copied per realisation nor baked into the compiled program).
+A study is ``realise(key, *batched, *shared) -> dict of arrays``: a pure, jittable
+function of one JAX PRNG key (a random bond field of :mod:`jaxdem.random_fields` on a
+fixed specimen, a weakest-link chain, a fibre bundle...), of the realisation's slice of
+``batched`` pytrees (leading axis ``n``: one padded packing per realisation) and of
+``shared`` arrays that every realisation reads (a specimen's flexibility matrix: passed
+as arguments, not closed over, so that they are neither copied per realisation nor baked
+into the compiled program).
 :func:`run_study` evaluates it for ``n`` realisations:
 
 - **keys**: realisation ``i`` always gets ``jax.random.split(key(seed), n)[i]``, so the
@@ -135,18 +137,20 @@ def _devices(devices):
 
 
 def run_study(realise, n: int, seed: int = 0, chunk: int = 32, store=None, fingerprint: str = "",
-              devices=None, shared=(), progress: bool = True, description: str = "realisations") -> StudyResult:
+              devices=None, batched=(), shared=(), progress: bool = True,
+              description: str = "realisations") -> StudyResult:
     """Evaluate ``realise(key)`` for ``n`` realisations (module docstring).
 
     **Arguments:**
 
-    - `realise`: pure function ``(key, *shared)`` returning a dict of arrays.
+    - `realise`: pure function ``(key, *batched, *shared)`` returning a dict of arrays.
     - `n`, `seed`: number of realisations and the study's seed.
     - `chunk`: realisations per ``vmap`` batch (the memory bound).
     - `store`: results directory (resumable), or ``None``.
     - `fingerprint`: a string naming the set-up (distribution, specimen...); part of the
       store's manifest, so that a store is never reused for another study.
     - `devices`: ``None`` (default device), ``"all"`` or a list of devices to shard over.
+    - `batched`: pytrees with a leading axis of ``n``, sliced per realisation like the keys.
     - `shared`: arrays passed unbatched to every realisation (replicated on each device).
     - `progress`: show a ``tqdm`` bar.
 
@@ -159,25 +163,29 @@ def run_study(realise, n: int, seed: int = 0, chunk: int = 32, store=None, finge
     devices = _devices(devices)
     n_dev = 1 if devices is None else len(devices)
     chunk = -(-min(chunk, n) // n_dev) * n_dev
-    keys = realisation_keys(seed, n)
-    shared = tuple(shared)
-    batched = jax.vmap(realise, in_axes=(0,) + (None,) * len(shared))
+    shared, batched = tuple(shared), tuple(batched)
+    for tree in batched:
+        if any(leaf.shape[:1] != (n,) for leaf in jax.tree.leaves(tree)):
+            raise ValueError(f"every batched input needs a leading axis of n = {n}")
+    inputs = (realisation_keys(seed, n),) + batched  # sliced, padded and sharded together
+    mapped = jax.vmap(realise, in_axes=(0,) * len(inputs) + (None,) * len(shared))
     if devices is None:
-        place = lambda k: k  # noqa: E731
-        compiled_fn = jax.jit(batched)
+        place = lambda x: x  # noqa: E731
+        compiled_fn = jax.jit(mapped)
     else:
         mesh = Mesh(np.array(devices), (AXIS,))
         sharding, replicated = NamedSharding(mesh, PartitionSpec(AXIS)), NamedSharding(mesh, PartitionSpec())
-        place = lambda k: jax.device_put(k, sharding)  # noqa: E731
+        place = lambda x: jax.device_put(x, sharding)  # noqa: E731
         shared = tuple(jax.device_put(a, replicated) for a in shared)
         # shard_map: every device maps its own slice of keys (host callbacks included),
         # with no cross-device communication
-        local = jax.shard_map(batched, mesh=mesh, in_specs=(PartitionSpec(AXIS),) + (PartitionSpec(),) * len(shared),
+        local = jax.shard_map(mapped, mesh=mesh,
+                              in_specs=(PartitionSpec(AXIS),) * len(inputs) + (PartitionSpec(),) * len(shared),
                               out_specs=PartitionSpec(AXIS), check_vma=False)
         compiled_fn = jax.jit(local)
 
     start = time.perf_counter()
-    compiled = compiled_fn.lower(place(keys[:chunk] if n >= chunk else _pad(keys, chunk)), *shared).compile()
+    compiled = compiled_fn.lower(*place(_slice(inputs, 0, min(n, chunk), chunk)), *shared).compile()
     compile_s = time.perf_counter() - start
     memory = _memory(compiled)
 
@@ -191,7 +199,7 @@ def run_study(realise, n: int, seed: int = 0, chunk: int = 32, store=None, finge
             values = None if saver is None else saver.load(index)
             if values is None:
                 t0 = time.perf_counter()
-                out = compiled(place(_pad(keys[lo:hi], chunk)), *shared)
+                out = compiled(*place(_slice(inputs, lo, hi, chunk)), *shared)
                 values = {k: v[: hi - lo] for k, v in _gather(jax.block_until_ready(out)).items()}
                 timings.append(time.perf_counter() - t0)
                 run_s += timings[-1]
@@ -204,10 +212,14 @@ def run_study(realise, n: int, seed: int = 0, chunk: int = 32, store=None, finge
     return StudyResult(stacked, compile_s, run_s, computed, chunk, n_dev, memory, timings)
 
 
-def _pad(keys, size):
-    """``keys`` repeated at the end up to ``size`` (the extra results are dropped)."""
-    missing = size - keys.shape[0]
-    return keys if missing == 0 else jnp.concatenate([keys, jnp.repeat(keys[-1:], missing, axis=0)])
+def _slice(inputs, lo, hi, size):
+    """Rows ``lo:hi`` of every batched input, the last row repeated up to ``size`` (the
+    extra results are dropped)."""
+    def cut(a):
+        a = a[lo:hi]
+        return a if hi - lo == size else jnp.concatenate([a, jnp.repeat(a[-1:], size - (hi - lo), axis=0)])
+
+    return jax.tree.map(cut, inputs)
 
 
 def _memory(compiled) -> int | None:

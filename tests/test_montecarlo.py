@@ -315,3 +315,62 @@ def test_sharded_study_equals_the_single_device_one(tmp_path):
                                     check=True).stdout)
     for devices, chunk, *diffs in out.values():
         assert devices == 4 and chunk == 8 and max(diffs) == 0.0
+
+
+def test_random_packing_ensemble_runs_in_one_compiled_study():
+    """Six random discs (80 disks, different disk and contact counts) padded with ghosts to
+    one shape: every padded specimen has the same sparse pattern size, and realisation 3
+    of the ensemble study equals the unpadded specimen of packing 3 under the same key
+    (1e-12)."""
+    from calibration.strength_study import ensemble_realisation, specimen_ensemble
+
+    packings = [jd.geometry.random_disc(80, seed=s, bond_gap=0.15) for s in range(6)]
+    assert len({p.n for p in packings}) > 1
+    ensemble = specimen_ensemble(packings, "brazilian", bond_gap=0.15, steps=24)
+    assert ensemble.system.pattern.rows.shape[0] == 6
+    dists = (Weibull(8.0, 1.0), Weibull(8.0, 2.0))
+    v = run_study(ensemble_realisation(1.0, 0.25, *dists, 0.5), 6, chunk=3, batched=(ensemble,),
+                  progress=False).values
+    assert np.all(np.isfinite(v["strength"])) and np.all(v["bracketed"])
+    alone, _ = strength_realisation(brazilian_specimen(packings[3], bond_gap=0.15, steps=24), 1.0, 0.25, *dists, 0.5,
+                                    dense=False)
+    np.testing.assert_allclose(v["strength"][3], float(jax.jit(alone)(realisation_keys(0, 6)[3])["strength"]),
+                               rtol=1e-12)
+
+
+def test_a_packing_with_a_mechanism_is_named():
+    """At bond gap 0.05 the random disc of seed 1 holds a cluster that can move without
+    straining a spring: the ensemble names the packing instead of returning NaN."""
+    from calibration.strength_study import specimen_ensemble
+
+    packings = [jd.geometry.random_disc(80, seed=s, bond_gap=0.05) for s in (0, 1)]
+    with pytest.raises(jd.errors.JaxdemError, match="packing 1"):
+        specimen_ensemble(packings, "brazilian", bond_gap=0.05, steps=4)
+
+
+def test_ghost_padding_keeps_the_solution():
+    """A disc between glued platens padded with ghost disks and slots: the real disks move
+    as without padding (1e-12), and the pattern has dpb^2 (n_disks + 2 n_contacts)
+    entries."""
+    from calibration.virtual_lab import glued_platens
+
+    packing = jd.geometry.random_disc(60, seed=2, bond_gap=0.15)
+    n_contacts = jd.detect_contacts(packing, contact_tol=0.15).n_contacts
+    results = []
+    for capacity in (None, (packing.n + 6, n_contacts + 9)):
+        system, (_, top, _, _), _ = glued_platens(packing, 0.15, capacity, length=1.0)
+        unit = np.zeros((system.n_bodies, 3))
+        unit[top, 1] = -1.0
+        results.append(jd.solve.solve(system, jd.spfc_params(system, 1.0, 0.3, prescribed=unit)).displacement[: packing.n])
+    assert system.pattern.rows.shape[0] == 9 * (packing.n + 6 + 2 * (n_contacts + 9))
+    np.testing.assert_allclose(results[1], results[0], rtol=0, atol=1e-12 * float(np.abs(results[0]).max()))
+
+
+def test_study_command_writes_its_report(tmp_path):
+    from calibration.__main__ import main
+
+    assert main(["study", "--out", str(tmp_path), "--sizes", "4,6", "--n", "16", "--steps", "12", "--chunk", "8"]) == 0
+    report = json.loads((tmp_path / "size_effect.json").read_text())
+    assert [r["size"] for r in report["sizes"]] == [4, 6] and "exponent" in report["size_effect"]
+    for name in ("size_effect.md", "histogram.png", "weibull.png", "size_effect.png"):
+        assert (tmp_path / name).stat().st_size > 0

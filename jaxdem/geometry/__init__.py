@@ -4,7 +4,7 @@ Everything here is NumPy: it runs once per scene, before anything is compiled,
 and produces fixed-shape arrays (see :class:`ContactTopology`).
 """
 
-from .contacts import ContactTopology, detect_contacts
+from .contacts import ContactTopology, detect_contacts, ghost_capacity, padded_with_ghosts
 from .io import read_csv, read_yade, write_csv
 from .lattice import lattice_disc, triangular_packing, triangular_periodic_cell
 from .packing import Packing
@@ -12,7 +12,9 @@ from .random_packing import random_disc, random_packing, random_periodic_cell, r
 from .walls import Wall, platen
 
 __all__ = [
-    "ContactTopology", "Packing", "Wall", "detect_contacts", "lattice_disc", "platen", "random_packing",
+    "ContactTopology", "Packing", "Wall", "detect_contacts", "ghost_capacity", "lattice_disc", "padded_with_ghosts",
+    "platen",
+    "random_packing",
     "random_disc", "random_periodic_cell", "random_specimen", "read_csv", "read_yade", "remove_floating", "triangular_packing",
     "triangular_periodic_cell", "write_csv",
 ]

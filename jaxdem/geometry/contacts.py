@@ -95,6 +95,60 @@ class ContactTopology:
         )
 
 
+def padded_with_ghosts(topology: ContactTopology, n_disks: int, n_contacts: int) -> ContactTopology:
+    """``topology`` grown to ``n_disks`` disks and ``n_contacts`` slots, so that the SPFC
+    systems of different packings share every shape (and one compiled function serves
+    them all): the extra disks are ghosts (to be held fixed), the extra slots masked
+    contacts between distinct ghost pairs that touch every ghost. The sparse pattern then
+    has ``dpb^2 (n_disks + 2 n_contacts)`` entries for every packing whose disks all have
+    contacts that join distinct pairs (raises otherwise, and for topologies with walls);
+    :func:`ghost_capacity` finds capacities that suit several topologies."""
+    if topology.walls:
+        raise ValueError("ghost padding is for topologies without walls (walls are numbered after the disks)")
+    pairs = np.unique(np.sort(np.stack([topology.i, topology.j], axis=1)[topology.mask], axis=1), axis=0)
+    if len(pairs) != topology.n_active or topology.n_active != topology.n_contacts:
+        raise ValueError("ghost padding needs unpadded topologies whose contacts join distinct pairs")
+    ghosts, extra = n_disks - topology.n_disks, n_contacts - topology.n_contacts
+    if not _ghosts_fit(ghosts, extra) or np.any(topology.coordination()[: topology.n_disks] == 0):
+        raise ValueError(f"cannot pad {topology.n_disks} disks and {topology.n_contacts} contacts to {n_disks} and "
+                         f"{n_contacts}: g ghosts take ceil(g / 2) to g (g - 1) / 2 slots (ghost_capacity)")
+    cover = [(a, (a + 1) % ghosts) for a in range(0, ghosts, 2)]  # every ghost in a pair
+    cover = [tuple(sorted(p)) for p in cover]
+    rest = [(a, b) for a in range(ghosts) for b in range(a + 1, ghosts) if (a, b) not in set(cover)]
+    ghost_pairs = (cover + rest)[:extra]
+    gi, gj = (topology.n_disks + np.array([p[k] for p in ghost_pairs], dtype=topology.i.dtype).reshape(-1)
+              for k in (0, 1))
+    far = topology.centre.max(axis=0) + 10.0 * topology.radius.max()
+    centre = np.concatenate([topology.centre, far + 3.0 * topology.radius.max() * np.arange(ghosts)[:, None]])
+
+    def pad(a, value=0.0):
+        return np.concatenate([a, np.full((extra,) + a.shape[1:], value, dtype=a.dtype)])
+
+    return replace(topology, n_disks=n_disks, centre=centre,
+                   radius=np.concatenate([topology.radius, np.full(ghosts, topology.radius.mean())]),
+                   i=np.concatenate([topology.i, gi]), j=np.concatenate([topology.j, gj]),
+                   normal=pad(topology.normal), point=pad(topology.point), branch=pad(topology.branch),
+                   shift=pad(topology.shift), gap=pad(topology.gap), mask=pad(topology.mask, False))
+
+
+def _ghosts_fit(ghosts: int, extra: int) -> bool:
+    return ghosts >= 0 and extra >= 0 and (ghosts == 0) == (extra == 0) and (
+        ghosts == 0 or -(-ghosts // 2) <= extra <= ghosts * (ghosts - 1) // 2) and ghosts != 1
+
+
+def ghost_capacity(topologies) -> tuple[int, int]:
+    """The smallest ``(n_disks, n_contacts)`` (growing the disk count first) to which
+    :func:`padded_with_ghosts` can pad every one of ``topologies``."""
+    n = np.array([t.n_disks for t in topologies])
+    c = np.array([t.n_contacts for t in topologies])
+    n_disks, n_contacts = int(n.max()), int(c.max())
+    while True:
+        n_contacts = max(n_contacts, int(np.max(c + np.where(n_disks > n, -(-(n_disks - n) // 2), 0))))
+        if all(_ghosts_fit(n_disks - a, n_contacts - b) for a, b in zip(n, c)):
+            return n_disks, n_contacts
+        n_disks += 1
+
+
 def _disk_pairs(packing: Packing, contact_tol: float, cell):
     """Candidate pairs within reach, with minimum-image branch vectors."""
     x, r = packing.x, packing.r

@@ -135,7 +135,8 @@ class SPFCSystem(eqx.Module):
         return F * self.mask[:, None]
 
 
-def spfc_system(topology: ContactTopology, rotations: bool = True, fixed=None, dtype=jnp.float64) -> SPFCSystem:
+def spfc_system(topology: ContactTopology, rotations: bool = True, fixed=None, dtype=jnp.float64,
+                length: float | None = None) -> SPFCSystem:
     """Build the static SPFC system of a contact topology.
 
     **Arguments:**
@@ -146,28 +147,30 @@ def spfc_system(topology: ContactTopology, rotations: bool = True, fixed=None, d
       wall DOF prescribed, every disk DOF free.
     - `dtype`: ``jnp.float64`` (default) or ``jnp.float32`` (see the README for where
       float32 is accurate enough; the KLU backend is float64 only).
+    - `length`: the solver's length unit (default: the mean disk radius); systems of
+      different packings stacked for one ``vmap`` need the same one.
 
     **Returns:** an :class:`SPFCSystem`.
 
-    Raises :class:`FloatingBodyError` naming the disks that have no contact.
+    Raises :class:`FloatingBodyError` naming the free disks that have no contact.
     """
     dpb = 3 if rotations else 2
     nb = topology.n_bodies
-    counts = topology.coordination()
-    floating = np.flatnonzero(counts[: topology.n_disks] == 0)
-    if floating.size:
-        raise FloatingBodyError(
-            f"{floating.size} disks have no contact and cannot be held in equilibrium: "
-            f"{floating[:20].tolist()}{' ...' if floating.size > 20 else ''}"
-        )
     if fixed is None:
         fixed = np.zeros((nb, dpb), dtype=bool)
         fixed[topology.n_disks:] = True
     fixed = np.asarray(fixed, dtype=bool)
     if fixed.shape != (nb, dpb):
         raise ValueError(f"fixed mask must have shape {(nb, dpb)}, got {fixed.shape}")
+    counts = topology.coordination()
+    floating = np.flatnonzero((counts[: topology.n_disks] == 0) & ~fixed[: topology.n_disks].all(axis=1))
+    if floating.size:
+        raise FloatingBodyError(
+            f"{floating.size} disks have no contact and cannot be held in equilibrium: "
+            f"{floating[:20].tolist()}{' ...' if floating.size > 20 else ''}"
+        )
 
-    length = float(np.mean(topology.radius))
+    length = float(np.mean(topology.radius)) if length is None else float(length)
     centre = topology.centre
     arm_i = topology.point - centre[topology.i]
     arm_j = topology.point - centre[topology.j] - topology.shift
