@@ -70,13 +70,14 @@ class BrittleSpecimen(eqx.Module):
     def n_bonds(self) -> int:
         return self.system.n_contacts
 
-    def run(self, kn, kt, tensile, cohesion, tan_phi, flexibility=None):
+    def run(self, kn, kt, tensile, cohesion, tan_phi, flexibility=None, update: str = "low_rank"):
         """The :class:`~jaxdem.solve.sequential.SequentialResult` of ``steps`` breaks
-        (``flexibility``: :meth:`flexibility` at these ``kn, kt``, for speed)."""
+        (``flexibility``: :meth:`flexibility` at these ``kn, kt``, for speed; ``update``
+        as in :func:`~jaxdem.solve.sequential.sequentially_linear`)."""
         return sequentially_linear(
             self.system, kn, kt, tensile, cohesion, tan_phi,
             reading=lambda sol: self.direction * jnp.sum(self.top * sol.reaction[:, 1]), steps=self.steps,
-            prescribed=self.unit, breakable=self.breakable, flexibility=flexibility)
+            prescribed=self.unit, breakable=self.breakable, update=update, flexibility=flexibility)
 
     def flexibility(self, kn, kt):
         """:func:`~jaxdem.solve.sequential.flexibility_matrix` of the specimen (jitted)."""
@@ -190,8 +191,11 @@ def _strengths(key, specimen, tensile, cohesion, correlated):
     return _field(k_t, tensile, n, correlated), _field(k_c, cohesion, n, correlated)
 
 
+SOLVERS = ("dense", "low_rank", "refactor")
+
+
 def strength_realisation(specimen: BrittleSpecimen, kn, kt, tensile, cohesion, tan_phi,
-                         correlation_length: float | None = None, dense: bool = True):
+                         correlation_length: float | None = None, solver: str = "dense"):
     """``(realise, shared)`` for :func:`jaxdem.montecarlo.run_study`: ``realise(key,
     *shared)`` returns the measures of the module docstring.
 
@@ -199,18 +203,22 @@ def strength_realisation(specimen: BrittleSpecimen, kn, kt, tensile, cohesion, t
     (:class:`~jaxdem.random_fields.Weibull`, :class:`~jaxdem.random_fields.LogNormal`),
     sampled independently per bond from two subkeys of the realisation's key, with the
     exponential spatial correlation of ``correlation_length`` (packing units) if given.
-    With ``dense`` the specimen's flexibility matrix is computed once here and shared by
-    every realisation (``n_dof^2`` floats); without, every break costs two sparse
-    back-substitutions.
+    ``solver``: ``"dense"`` computes the specimen's flexibility matrix once here and
+    shares it with every realisation (``n_dof^2`` floats); with ``"low_rank"`` every
+    break costs two sparse back-substitutions; ``"refactor"`` refactorises the damaged
+    assembly at every break (the reference).
     """
+    if solver not in SOLVERS:
+        raise ValueError(f"unknown solver {solver!r}; use one of {SOLVERS}")
     correlated = None if correlation_length is None else CorrelatedNormal(
         np.asarray(specimen.points), correlation_length)
 
     def realise(key, *flexibility):
         t, c = _strengths(key, specimen, tensile, cohesion, correlated)
-        return specimen.measures(specimen.run(kn, kt, t, c, tan_phi, *flexibility))
+        update = "refactor" if solver == "refactor" else "low_rank"
+        return specimen.measures(specimen.run(kn, kt, t, c, tan_phi, *flexibility, update=update))
 
-    return realise, ((specimen.flexibility(kn, kt),) if dense else ())
+    return realise, ((specimen.flexibility(kn, kt),) if solver == "dense" else ())
 
 
 def ensemble_realisation(kn, kt, tensile, cohesion, tan_phi):

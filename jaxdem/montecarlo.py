@@ -13,11 +13,15 @@ into the compiled program).
   numbers do not depend on the chunk size, the devices or on resuming;
 - **chunks**: ``jax.vmap`` over ``chunk`` realisations at a time (memory is bounded by
   one chunk), one compilation serving every chunk, progress through ``tqdm``;
-- **devices**: with ``devices`` (a list, or ``"all"``) each chunk is split over a 1D
-  :class:`jax.sharding.Mesh` along the realisation axis (``NamedSharding`` keys,
-  ``jax.shard_map`` of the batched function, so every device maps its own slice,
-  host callbacks of the sparse solvers included, and ``shared`` arrays are replicated;
-  the chunk is rounded up to a multiple of the device count). On one host that is several GPUs, or
+- **devices**: with ``devices`` (a list, or ``"all"``) each chunk is split evenly over
+  the devices (the chunk is rounded up to a multiple of their count): every device runs
+  the batched function, compiled for it, on its own slice, dispatched asynchronously so
+  that all run at once, with the ``shared`` arrays copied to each; the slices' results
+  form one ``jax.Array`` sharded along the realisation axis of a 1D
+  :class:`jax.sharding.Mesh` (``NamedSharding``). Realisations never communicate, so
+  this needs no SPMD partitioning; a single ``shard_map`` program over the CPU devices
+  stalled on 2 cores once its linear algebra grew past a few hundred disks (measured with
+  JAX 0.10), while separate programs run at full speed. On one host that is several GPUs, or
   CPU devices forced with ``XLA_FLAGS=--xla_force_host_platform_device_count=K``.
   Multi-host: call ``jax.distributed.initialize()`` on every process first; then
   ``jax.devices()`` spans the hosts, every process runs :func:`run_study` with the same
@@ -46,7 +50,7 @@ from pathlib import Path
 import jax
 import jax.numpy as jnp
 import numpy as np
-from jax.sharding import Mesh, NamedSharding, PartitionSpec
+from jax.sharding import Mesh, NamedSharding, PartitionSpec, SingleDeviceSharding
 
 from .errors import JaxdemError
 
@@ -167,27 +171,29 @@ def run_study(realise, n: int, seed: int = 0, chunk: int = 32, store=None, finge
     for tree in batched:
         if any(leaf.shape[:1] != (n,) for leaf in jax.tree.leaves(tree)):
             raise ValueError(f"every batched input needs a leading axis of n = {n}")
-    inputs = (realisation_keys(seed, n),) + batched  # sliced, padded and sharded together
-    mapped = jax.vmap(realise, in_axes=(0,) * len(inputs) + (None,) * len(shared))
-    if devices is None:
-        place = lambda x: x  # noqa: E731
-        compiled_fn = jax.jit(mapped)
-    else:
-        mesh = Mesh(np.array(devices), (AXIS,))
-        sharding, replicated = NamedSharding(mesh, PartitionSpec(AXIS)), NamedSharding(mesh, PartitionSpec())
-        place = lambda x: jax.device_put(x, sharding)  # noqa: E731
-        shared = tuple(jax.device_put(a, replicated) for a in shared)
-        # shard_map: every device maps its own slice of keys (host callbacks included),
-        # with no cross-device communication
-        local = jax.shard_map(mapped, mesh=mesh,
-                              in_specs=(PartitionSpec(AXIS),) * len(inputs) + (PartitionSpec(),) * len(shared),
-                              out_specs=PartitionSpec(AXIS), check_vma=False)
-        compiled_fn = jax.jit(local)
-
+    inputs = (realisation_keys(seed, n),) + batched  # sliced and padded together
+    mapped = jax.jit(jax.vmap(realise, in_axes=(0,) * len(inputs) + (None,) * len(shared)))
+    devices = devices or [jax.devices()[0]]
+    width = chunk // len(devices)  # realisations per device and chunk
     start = time.perf_counter()
-    compiled = compiled_fn.lower(*place(_slice(inputs, 0, min(n, chunk), chunk)), *shared).compile()
+    programs = []  # one executable per device, its inputs committed there
+    for device in devices:
+        on = SingleDeviceSharding(device)
+        args = jax.tree.map(lambda a: jax.ShapeDtypeStruct((width,) + a.shape[1:], a.dtype, sharding=on), inputs)
+        programs.append(mapped.lower(*args, *[jax.device_put(a, device) for a in shared]).compile())
     compile_s = time.perf_counter() - start
-    memory = _memory(compiled)
+    memory = _memory(programs[0])
+    shared_on = [[jax.device_put(a, device) for a in shared] for device in devices]
+    mesh = Mesh(np.array(devices), (AXIS,))
+
+    def evaluate(lo, hi):
+        """Dispatch every device's slice of the chunk (asynchronously), then assemble one
+        ``jax.Array`` sharded along the realisation axis."""
+        rows = _slice(inputs, lo, hi, chunk)
+        outs = [program(*jax.device_put(jax.tree.map(lambda a: a[d * width:(d + 1) * width], rows), device),
+                        *shared_on[d]) for d, (program, device) in enumerate(zip(programs, devices))]
+        return jax.tree.map(lambda *shards: jax.make_array_from_single_device_arrays(
+            (chunk,) + shards[0].shape[1:], NamedSharding(mesh, PartitionSpec(AXIS)), list(shards)), *outs)
 
     saver = None if store is None else _Store(store, {"n": n, "seed": seed, "chunk": chunk,
                                                        "fingerprint": fingerprint})
@@ -199,7 +205,7 @@ def run_study(realise, n: int, seed: int = 0, chunk: int = 32, store=None, finge
             values = None if saver is None else saver.load(index)
             if values is None:
                 t0 = time.perf_counter()
-                out = compiled(*place(_slice(inputs, lo, hi, chunk)), *shared)
+                out = evaluate(lo, hi)
                 values = {k: v[: hi - lo] for k, v in _gather(jax.block_until_ready(out)).items()}
                 timings.append(time.perf_counter() - t0)
                 run_s += timings[-1]

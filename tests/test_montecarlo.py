@@ -181,7 +181,7 @@ def test_low_rank_breaks_equal_the_refactored_ones():
     t = sample(jax.random.key(1), Weibull(5.0, 1.0), spec.n_bonds)
     flex = spec.flexibility(1.0, 0.25)
     runs = [jax.jit(lambda t, f=f, u=u: sequentially_linear(
-        spec.system, 1.0, 0.25, t, 2 * t, 0.5, lambda sol: -jnp.sum(sol.reaction[spec.top, 1]), 40,
+        spec.system, 1.0, 0.25, t, 2 * t, 0.5, lambda sol: -jnp.sum(spec.top * sol.reaction[:, 1]), 40,
         prescribed=spec.unit, breakable=spec.breakable, update=u, flexibility=f))(t)
         for u, f in (("refactor", None), ("low_rank", None), ("low_rank", flex))]
     for r in runs[1:]:
@@ -209,7 +209,7 @@ def test_gradient_of_the_mean_bts_matches_central_differences():
 
     def one(theta, key):
         realise, _ = strength_realisation(spec, 1.0, 0.25, Weibull(theta[0], theta[1]), 2.0 * theta[1], 0.5,
-                                          dense=False)
+                                          solver="low_rank")
         return realise(key, flex)["strength"]
 
     mean = jax.jit(lambda th: study_mean(one, th, keys, chunk=8))
@@ -294,11 +294,11 @@ SHARDED = textwrap.dedent("""
     assert len(jax.devices()) == 4
     spec = tension_strip(6, 6, steps=12)
     out = {}
-    for dense in (True, False):
-        realise, shared = strength_realisation(spec, 1.0, 0.25, Weibull(6.0, 1.0), Weibull(6.0, 2.0), 0.5, dense=dense)
+    for solver in ("dense", "low_rank"):
+        realise, shared = strength_realisation(spec, 1.0, 0.25, Weibull(6.0, 1.0), Weibull(6.0, 2.0), 0.5, solver=solver)
         one = run_study(realise, 22, chunk=8, shared=shared, progress=False)
         many = run_study(realise, 22, chunk=8, shared=shared, devices="all", progress=False)
-        out[str(dense)] = [many.devices, many.chunk] + [float(np.max(np.abs(one.values[k].astype(float) - many.values[k])))
+        out[solver] = [many.devices, many.chunk] + [float(np.max(np.abs(one.values[k].astype(float) - many.values[k])))
                                                         for k in one.values]
     print(json.dumps(out))
 """)
@@ -333,7 +333,7 @@ def test_random_packing_ensemble_runs_in_one_compiled_study():
                   progress=False).values
     assert np.all(np.isfinite(v["strength"])) and np.all(v["bracketed"])
     alone, _ = strength_realisation(brazilian_specimen(packings[3], bond_gap=0.15, steps=24), 1.0, 0.25, *dists, 0.5,
-                                    dense=False)
+                                    solver="low_rank")
     np.testing.assert_allclose(v["strength"][3], float(jax.jit(alone)(realisation_keys(0, 6)[3])["strength"]),
                                rtol=1e-12)
 

@@ -24,6 +24,7 @@ Shapes: ``rows, cols: (nnz,) int32`` (both triangles), ``values: (nnz,)``,
 
 from __future__ import annotations
 
+import threading
 from collections import OrderedDict
 
 import jax
@@ -37,6 +38,10 @@ except ImportError:  # pragma: no cover - cholespy is a declared dependency
 
 CACHE_SIZE = 4
 _cache: OrderedDict[tuple, tuple] = OrderedDict()
+# one host solve at a time: devices of a sharded program call back from their own threads,
+# and the cache and CHOLMOD's supernodal BLAS calls are not safe to run concurrently
+# (two at once deadlock on 2 cores)
+_lock = threading.Lock()
 
 
 def available() -> bool:
@@ -92,6 +97,11 @@ def _host_solve(rows, cols, values, rhs):
     """Host side of :func:`cholesky_solve`. Under ``vmap`` (``expand_dims``) the arguments
     carry leading batch axes (size 1 where unbatched): right-hand sides that share one
     matrix are solved together as columns, others one matrix at a time."""
+    with _lock:
+        return _solve_batch(rows, cols, values, rhs)
+
+
+def _solve_batch(rows, cols, values, rhs):
     lead = np.broadcast_shapes(rows.shape[:-1], cols.shape[:-1], values.shape[:-1], rhs.shape[:-1])
     n = rhs.shape[-1]
     b = np.broadcast_to(rhs, lead + (n,)).reshape(-1, n)
