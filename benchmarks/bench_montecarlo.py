@@ -11,8 +11,9 @@ the same run:
 4. ``vmap`` chunks with two sparse back-substitutions per break instead of the dense
    flexibility;
 5. the reference: the damaged assembly refactorised at every break (a loop, few runs);
-6. random packings per realisation: an ensemble of random discs of about the same size,
-   one factorisation per realisation.
+6. random packings per realisation: an ensemble of ``--ensemble-disks`` random discs
+   (packings with a mechanism are named by the ensemble and left out), one factorisation
+   per realisation.
 
 Compile time, run time, realisations per second and XLA's memory for one chunk (per
 realisation) are recorded. Writes ``results/montecarlo.json`` and ``results/montecarlo.png``.
@@ -74,6 +75,7 @@ def main():
     parser.add_argument("--modulus", type=float, default=8.0)
     parser.add_argument("--n", type=int, default=64)
     parser.add_argument("--chunk", type=int, default=8)
+    parser.add_argument("--ensemble-disks", type=int, default=500)
     parser.add_argument("--out", type=Path, default=HERE / "results")
     parser.add_argument("--sharded", action="store_true", help=argparse.SUPPRESS)
     args = parser.parse_args()
@@ -121,8 +123,13 @@ def main():
     few = max(2, args.n // 16)
     rows.append(study_row("reference: refactor every break", run_study(refactor, few, chunk=1, progress=False)))
 
-    packings = [jd.geometry.random_disc(packing.n, seed=s, bond_gap=0.15) for s in range(args.n // 4)]
-    ensemble = specimen_ensemble(packings, "brazilian", bond_gap=0.15, steps=args.steps)
+    packings = [jd.geometry.random_disc(args.ensemble_disks, seed=s, bond_gap=0.15) for s in range(args.n // 4)]
+    while True:
+        try:
+            ensemble = specimen_ensemble(packings, "brazilian", bond_gap=0.15, steps=args.steps)
+            break
+        except jd.errors.JaxdemError as exc:  # "packing i: ..."
+            packings.pop(int(str(exc).split(":")[0].split()[-1]))
     rows.append(study_row("random packing per realisation (vmap)", run_study(
         ensemble_realisation(BONDS["kn"], BONDS["kt"], *dists, BONDS["tan_phi"]), len(packings), chunk=args.chunk,
         batched=(ensemble,), progress=False), note=f"{int(np.mean([p.n for p in packings]))} disks on average"))

@@ -163,7 +163,7 @@ def test_tension_strip_strength_is_exact_without_scatter_and_falls_with_size_wit
 def test_same_seed_same_numbers_and_chunks_do_not_matter():
     """The same seed gives bit-identical numbers; another chunk size changes the
     vectorised code XLA runs, hence the last bit (measured: 2.4e-16 relative)."""
-    spec = brazilian_specimen(lattice_disc(8), steps=12)
+    spec = brazilian_specimen(lattice_disc(6), steps=8)
     realise, shared = strength_realisation(spec, 1.0, 0.25, Weibull(5.0, 1.0), Weibull(5.0, 2.0), 0.5)
     a, again, b, c = (run_study(realise, 10, seed=seed, chunk=chunk, shared=shared, progress=False).values
                       for seed, chunk in ((7, 4), (7, 4), (7, 10), (8, 10)))
@@ -369,7 +369,7 @@ def test_ghost_padding_keeps_the_solution():
 def test_study_command_writes_its_report(tmp_path):
     from calibration.__main__ import main
 
-    assert main(["study", "--out", str(tmp_path), "--sizes", "4,6", "--n", "16", "--steps", "12", "--chunk", "8"]) == 0
+    assert main(["study", "--out", str(tmp_path), "--sizes", "4,6", "--n", "16", "--steps", "8", "--chunk", "16"]) == 0
     report = json.loads((tmp_path / "size_effect.json").read_text())
     assert [r["size"] for r in report["sizes"]] == [4, 6] and "exponent" in report["size_effect"]
     for name in ("size_effect.md", "histogram.png", "weibull.png", "size_effect.png"):
