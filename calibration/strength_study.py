@@ -51,7 +51,7 @@ class BrittleSpecimen(eqx.Module):
     (-1 compression, +1 tension), solved by SLA.
 
     Arrays: ``top`` ``(nb,)`` 1 on the top platen's disks, ``points`` ``(nc, 2)`` the
-    contact points; ``stress_per_load`` converts the platen load to the strength measure
+    contact points relative to the specimen's vertical axis; ``stress_per_load`` converts the platen load to the strength measure
     (``2 / (pi D)`` for a disc, ``1 / w`` for a block); ``half_width`` normalises the
     crack spread. All are array leaves, so specimens of one shape stack
     (:func:`specimen_ensemble`)."""
@@ -104,8 +104,9 @@ class BrittleSpecimen(eqx.Module):
         }
 
 
-def _brittle(system, topology, top, stress_per_load, half_width, direction, steps):
-    """The :class:`BrittleSpecimen` of ``system`` whose ``top`` disks move by ``direction``."""
+def _brittle(system, topology, top, stress_per_load, half_width, direction, steps, axis_x):
+    """The :class:`BrittleSpecimen` of ``system`` whose ``top`` disks move by ``direction``
+    (``axis_x``: the abscissa of the loading axis)."""
     unit = np.zeros((system.n_bodies, 3))
     unit[top, 1] = direction
     jd.solve.solve(system, jd.spfc_params(system, 1.0, 1.0, prescribed=unit))  # named errors, not NaN, for mechanisms
@@ -113,7 +114,7 @@ def _brittle(system, topology, top, stress_per_load, half_width, direction, step
     top_mask[top] = 1.0
     held = ~np.asarray(system.free).reshape(system.n_bodies, 3).any(axis=1)
     breakable = ~(held[topology.i] & held[topology.j]) & topology.mask  # a glued platen's own bonds carry nothing
-    return BrittleSpecimen(system, jnp.asarray(unit), jnp.asarray(top_mask), jnp.asarray(topology.point),
+    return BrittleSpecimen(system, jnp.asarray(unit), jnp.asarray(top_mask), jnp.asarray(topology.point - [axis_x, 0.0]),
                            jnp.asarray(breakable), jnp.asarray(float(stress_per_load)), jnp.asarray(float(half_width)),
                            float(direction), int(steps))
 
@@ -123,14 +124,15 @@ def _between_platens(packing, bond_gap, steps, kind, capacity=None, length=None)
     topology = jd.detect_contacts(packing, contact_tol=bond_gap)
     if capacity is not None:
         topology = jd.geometry.padded_with_ghosts(topology, *capacity)
-    half_width = np.max(np.abs(packing.x[:, 0] - packing.x[:, 0].mean()) + packing.r)
+    axis_x = 0.5 * (packing.x[:, 0].min() + packing.x[:, 0].max())
+    half_width = np.max(np.abs(packing.x[:, 0] - axis_x) + packing.r)
     if kind == "brazilian":
         stress_per_load = 2.0 / (np.pi * 2.0 * np.max(np.linalg.norm(packing.x, axis=1) + packing.r))
     elif kind == "uniaxial":
         stress_per_load = 1.0 / (packing.x[:, 0].max() - packing.x[:, 0].min() + 2.0 * packing.r.mean())
     else:
         raise ValueError(f"unknown specimen kind {kind!r}; use 'brazilian' or 'uniaxial'")
-    return _brittle(system, topology, top, stress_per_load, half_width, -1.0, steps)
+    return _brittle(system, topology, top, stress_per_load, half_width, -1.0, steps, axis_x)
 
 
 def brazilian_specimen(packing, bond_gap: float = 1e-6, steps: int = 64) -> BrittleSpecimen:
@@ -177,7 +179,8 @@ def tension_strip(nx: int, ny: int, steps: int = 64) -> BrittleSpecimen:
     fixed = np.zeros((packing.n, 3), dtype=bool)
     fixed[(y < y.min() + 0.5) | (y > y.max() - 0.5)] = True
     top = np.flatnonzero(y > y.max() - 0.5)
-    return _brittle(jd.spfc_system(topology, fixed=fixed), topology, top, 1.0 / cell[0], cell[0] / 2.0, 1.0, steps)
+    return _brittle(jd.spfc_system(topology, fixed=fixed), topology, top, 1.0 / cell[0], cell[0] / 2.0, 1.0, steps,
+                    cell[0] / 2.0)
 
 
 def _field(key, value, n, correlated):
@@ -221,14 +224,17 @@ def strength_realisation(specimen: BrittleSpecimen, kn, kt, tensile, cohesion, t
     return realise, ((specimen.flexibility(kn, kt),) if solver == "dense" else ())
 
 
-def ensemble_realisation(kn, kt, tensile, cohesion, tan_phi):
+def ensemble_realisation(kn, kt, tensile, cohesion, tan_phi, correlation_length: float | None = None):
     """``realise(key, specimen)`` for :func:`jaxdem.montecarlo.run_study` with the stacked
     :func:`specimen_ensemble` as its batched input: realisation ``i`` loads packing ``i``
-    with a fresh strength field (i.i.d.; arguments as :func:`strength_realisation`). Each
+    with a fresh strength field (arguments as :func:`strength_realisation`; a correlated
+    field is factorised per realisation, at its packing's contact points). Each
     realisation factorises its own assembly (no shared flexibility)."""
 
     def realise(key, specimen):
-        t, c = _strengths(key, specimen, tensile, cohesion, None)
+        correlated = None if correlation_length is None else CorrelatedNormal(
+            specimen.points, correlation_length, specimen.system.mask > 0)
+        t, c = _strengths(key, specimen, tensile, cohesion, correlated)
         return specimen.measures(specimen.run(kn, kt, t, c, tan_phi))
 
     return realise

@@ -86,23 +86,30 @@ class CorrelatedNormal(eqx.Module):
     """Standard normal field at ``points`` ``(n, 2)`` with correlation ``exp(-d / length)``.
 
     ``sample(key)`` is ``L xi`` with ``L`` the Cholesky factor of the correlation matrix
-    (computed once here, on the host) and ``xi`` i.i.d. standard normal: exact for any
-    point set, ``O(n^2)`` memory (limit :data:`MAX_CORRELATED_POINTS`).
+    and ``xi`` i.i.d. standard normal: exact for any set of distinct points, ``O(n^2)``
+    memory (limit :data:`MAX_CORRELATED_POINTS`). Points outside ``mask`` (padding slots)
+    get independent values. Built on the host for a fixed specimen (once), or inside a
+    traced function for a packing per realisation.
     """
 
     factor: Float[Array, "n n"]
 
-    def __init__(self, points, length: float):
-        points = np.asarray(points, dtype=np.float64)
-        if not length > 0.0:
+    def __init__(self, points, length: float, mask=None):
+        n = points.shape[0]
+        if not is_traced(length) and not float(length) > 0.0:
             raise InvalidParameterError(f"correlation length must be > 0, got {length}")
-        if len(points) > MAX_CORRELATED_POINTS:
+        if n > MAX_CORRELATED_POINTS:
             raise InvalidParameterError(
-                f"a correlated field at {len(points)} points needs a {len(points)}^2 Cholesky factor; "
+                f"a correlated field at {n} points needs a {n}^2 Cholesky factor; "
                 f"the limit is {MAX_CORRELATED_POINTS} points")
-        d = np.linalg.norm(points[:, None, :] - points[None, :, :], axis=-1)
+        points = jnp.asarray(points)
+        d = jnp.linalg.norm(points[:, None, :] - points[None, :, :], axis=-1)
+        rho = jnp.exp(-d / length)
+        if mask is not None:
+            mask = jnp.asarray(mask, dtype=bool)
+            rho = jnp.where(mask[:, None] & mask[None, :], rho, jnp.eye(n, dtype=rho.dtype))
         # distinct points keep exp(-d/l) positive definite; the jitter covers round-off
-        self.factor = jnp.asarray(np.linalg.cholesky(np.exp(-d / length) + 1e-10 * np.eye(len(points))))
+        self.factor = jnp.linalg.cholesky(rho + 1e-10 * jnp.eye(n, dtype=rho.dtype))
 
     def sample(self, key):
         return self.factor @ jax.random.normal(key, (self.factor.shape[0],), dtype=self.factor.dtype)

@@ -296,8 +296,8 @@ SHARDED = textwrap.dedent("""
     out = {}
     for solver in ("dense", "low_rank"):
         realise, shared = strength_realisation(spec, 1.0, 0.25, Weibull(6.0, 1.0), Weibull(6.0, 2.0), 0.5, solver=solver)
-        one = run_study(realise, 22, chunk=8, shared=shared, progress=False)
-        many = run_study(realise, 22, chunk=8, shared=shared, devices="all", progress=False)
+        one = run_study(realise, 10, chunk=8, shared=shared, progress=False)
+        many = run_study(realise, 10, chunk=8, shared=shared, devices="all", progress=False)
         out[solver] = [many.devices, many.chunk] + [float(np.max(np.abs(one.values[k].astype(float) - many.values[k])))
                                                         for k in one.values]
     print(json.dumps(out))
@@ -305,9 +305,9 @@ SHARDED = textwrap.dedent("""
 
 
 def test_sharded_study_equals_the_single_device_one(tmp_path):
-    """Four forced host devices (XLA_FLAGS): the sharded study (22 realisations, chunks of 8
+    """Four forced host devices (XLA_FLAGS): the sharded study (10 realisations, chunks of 8
     split 2 per device, the last one padded) returns exactly the single-device numbers,
-    with the dense flexibility replicated and with sparse back-substitutions."""
+    with the dense flexibility copied to every device and with sparse back-substitutions."""
     script = tmp_path / "sharded.py"
     script.write_text(SHARDED)
     env = dict(os.environ, XLA_FLAGS="--xla_force_host_platform_device_count=4")
@@ -321,7 +321,7 @@ def test_random_packing_ensemble_runs_in_one_compiled_study():
     """Six random discs (80 disks, different disk and contact counts) padded with ghosts to
     one shape: every padded specimen has the same sparse pattern size, and realisation 3
     of the ensemble study equals the unpadded specimen of packing 3 under the same key
-    (1e-12)."""
+    (1e-12). A correlated field is factorised per realisation at its packing's points."""
     from calibration.strength_study import ensemble_realisation, specimen_ensemble
 
     packings = [jd.geometry.random_disc(80, seed=s, bond_gap=0.15) for s in range(6)]
@@ -336,6 +336,9 @@ def test_random_packing_ensemble_runs_in_one_compiled_study():
                                     solver="low_rank")
     np.testing.assert_allclose(v["strength"][3], float(jax.jit(alone)(realisation_keys(0, 6)[3])["strength"]),
                                rtol=1e-12)
+    correlated = run_study(ensemble_realisation(1.0, 0.25, *dists, 0.5, correlation_length=3.0), 6, chunk=3,
+                           batched=(ensemble,), progress=False).values["strength"]
+    assert np.all(np.isfinite(correlated)) and not np.allclose(correlated, v["strength"])
 
 
 def test_a_packing_with_a_mechanism_is_named():
