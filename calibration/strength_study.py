@@ -9,7 +9,8 @@ strength field. :func:`strength_realisation` turns it into the ``realise(key)`` 
 from :mod:`jaxdem.random_fields`, i.i.d. or spatially correlated, and the measures of
 one test:
 
-- ``strength``: BTS ``2 P / (pi D)`` or UCS ``P / w`` at the peak load ``P``;
+- ``peak_load`` ``P`` (per unit thickness) and ``strength``: the BTS ``2 P / (pi D)``, the
+  UCS or the tensile strength ``P / w``;
 - ``first_crack``: the same at the first broken bond (the weakest-link strength);
 - ``peak_step``: breaks up to the peak (``steps - 1`` means the run stopped before it:
   raise ``steps``);
@@ -94,6 +95,7 @@ class BrittleSpecimen(eqx.Module):
         broken = jnp.sum(upto)
         x = self.points[result.broken, 0]
         return {
+            "peak_load": load[peak],
             "strength": self.stress_per_load * load[peak],
             "first_crack": self.stress_per_load * result.first_crack,
             "peak_step": peak,

@@ -22,11 +22,15 @@ into the compiled program).
   this needs no SPMD partitioning; a single ``shard_map`` program over the CPU devices
   stalled on 2 cores once its linear algebra grew past a few hundred disks (measured with
   JAX 0.10), while separate programs run at full speed. On one host that is several GPUs, or
-  CPU devices forced with ``XLA_FLAGS=--xla_force_host_platform_device_count=K``.
-  Multi-host: call ``jax.distributed.initialize()`` on every process first; then
-  ``jax.devices()`` spans the hosts, every process runs :func:`run_study` with the same
-  arguments, the chunk results are gathered to every process
-  (``multihost_utils.process_allgather``) and only process 0 writes the store;
+  CPU devices forced with ``XLA_FLAGS=--xla_force_host_platform_device_count=K``;
+  ``"all"`` means this process's devices (``jax.local_devices()``);
+- **processes and hosts**: ``part=(i, k)`` computes only the chunks ``i, i + k, ...``.
+  ``k`` processes (on one host or, after ``jax.distributed.initialize()``, with
+  ``part=(jax.process_index(), jax.process_count())`` on several) given the same
+  arguments and one shared ``store`` directory compute disjoint chunks, each on its own
+  devices; every one returns the chunks present when it finishes (``missing`` names the
+  others), and a last call with ``part=(0, 1)`` loads the complete study without
+  computing;
 - **store**: with ``store`` (a directory) every finished chunk is written at once
   (``chunk_000042.npz``, atomically by rename) next to a ``study.json`` manifest of
   ``n``, ``seed``, ``chunk`` and the caller's ``fingerprint`` of the study set-up. A
@@ -69,10 +73,12 @@ def realisation_keys(seed: int, n: int):
 @dataclass
 class StudyResult:
     """``values``: each output of ``realise`` stacked over realisations (numpy);
-    ``compile_s``: compilation time; ``run_s``: time spent computing chunks this call
+    ``compile_s``: compilation time (0 when every chunk came from the store); ``run_s``: time spent computing chunks this call
     (loaded chunks excluded); ``computed``: realisations computed this call;
     ``memory_bytes``: XLA's temporary plus output memory of one chunk (``None`` where the
-    backend does not report it)."""
+    backend does not report it, or nothing was compiled); ``realisations``: the indices
+    of the realisations in ``values``; ``missing``: the chunks neither stored nor
+    computed by this ``part``."""
 
     values: dict
     compile_s: float
@@ -82,6 +88,8 @@ class StudyResult:
     devices: int
     memory_bytes: int | None = None
     timings: list = field(default_factory=list)
+    realisations: np.ndarray | None = None
+    missing: list = field(default_factory=list)
 
     @property
     def rate(self) -> float:
@@ -100,8 +108,10 @@ class _Store:
                 differ = sorted(k for k in set(found) | set(manifest) if found.get(k) != manifest.get(k))
                 raise StudyStoreError(f"{self.path} holds a different study ({', '.join(differ)} differ); "
                                       "use another directory or the same arguments")
-        elif _writer():
-            file.write_text(json.dumps(manifest, indent=1))
+        else:  # several parts may race here: they write the same text, atomically
+            tmp = self.path / f".study.{os.getpid()}.json"
+            tmp.write_text(json.dumps(manifest, indent=1))
+            os.replace(tmp, file)
 
     def _file(self, index):
         return self.path / f"chunk_{index:06d}.npz"
@@ -114,34 +124,31 @@ class _Store:
             return {k: data[k] for k in data.files}
 
     def save(self, index, values):
-        if not _writer():
-            return
-        tmp = self.path / f".chunk_{index:06d}.tmp.npz"
+        tmp = self.path / f".chunk_{index:06d}.{os.getpid()}.tmp.npz"
         np.savez(tmp, **values)
         os.replace(tmp, self._file(index))
 
 
-def _writer() -> bool:
-    return jax.process_index() == 0
-
-
-def _gather(values):
-    if jax.process_count() == 1:
-        return jax.tree.map(np.asarray, values)
-    from jax.experimental import multihost_utils
-
-    return jax.tree.map(np.asarray, multihost_utils.process_allgather(values, tiled=True))
-
-
 def _devices(devices):
     if devices is None:
-        return None
-    devices = jax.devices() if devices == "all" else list(devices)
-    return devices if len(devices) > 1 else None
+        return [jax.devices()[0]]
+    return jax.local_devices() if devices == "all" else list(devices)
+
+
+def _compile(mapped, devices, width, inputs, shared):
+    """One executable per device, its inputs committed there; ``(programs, seconds,
+    memory of one program)``."""
+    start = time.perf_counter()
+    programs = []
+    for device in devices:
+        on = SingleDeviceSharding(device)
+        args = jax.tree.map(lambda a: jax.ShapeDtypeStruct((width,) + a.shape[1:], a.dtype, sharding=on), inputs)
+        programs.append(mapped.lower(*args, *[jax.device_put(a, device) for a in shared]).compile())
+    return programs, time.perf_counter() - start, _memory(programs[0])
 
 
 def run_study(realise, n: int, seed: int = 0, chunk: int = 32, store=None, fingerprint: str = "",
-              devices=None, batched=(), shared=(), progress: bool = True,
+              devices=None, batched=(), shared=(), part=(0, 1), progress: bool = True,
               description: str = "realisations") -> StudyResult:
     """Evaluate ``realise(key)`` for ``n`` realisations (module docstring).
 
@@ -156,6 +163,7 @@ def run_study(realise, n: int, seed: int = 0, chunk: int = 32, store=None, finge
     - `devices`: ``None`` (default device), ``"all"`` or a list of devices to shard over.
     - `batched`: pytrees with a leading axis of ``n``, sliced per realisation like the keys.
     - `shared`: arrays passed unbatched to every realisation (replicated on each device).
+    - `part`: ``(i, k)``: compute only the chunks ``i mod k`` (needs a ``store``).
     - `progress`: show a ``tqdm`` bar.
 
     **Returns:** a :class:`StudyResult`.
@@ -164,27 +172,23 @@ def run_study(realise, n: int, seed: int = 0, chunk: int = 32, store=None, finge
 
     if n < 1 or chunk < 1:
         raise ValueError(f"n and chunk must be >= 1, got n={n}, chunk={chunk}")
+    part_index, parts_count = part
+    if parts_count > 1 and store is None:
+        raise ValueError("a study split into parts needs a store directory that the parts share")
     devices = _devices(devices)
-    n_dev = 1 if devices is None else len(devices)
-    chunk = -(-min(chunk, n) // n_dev) * n_dev
+    chunk = -(-min(chunk, n) // len(devices)) * len(devices)
+    width = chunk // len(devices)  # realisations per device and chunk
     shared, batched = tuple(shared), tuple(batched)
     for tree in batched:
         if any(leaf.shape[:1] != (n,) for leaf in jax.tree.leaves(tree)):
             raise ValueError(f"every batched input needs a leading axis of n = {n}")
+    saver = None if store is None else _Store(store, {"n": n, "seed": seed, "chunk": chunk,
+                                                       "fingerprint": fingerprint})
     inputs = (realisation_keys(seed, n),) + batched  # sliced and padded together
     mapped = jax.jit(jax.vmap(realise, in_axes=(0,) * len(inputs) + (None,) * len(shared)))
-    devices = devices or [jax.devices()[0]]
-    width = chunk // len(devices)  # realisations per device and chunk
-    start = time.perf_counter()
-    programs = []  # one executable per device, its inputs committed there
-    for device in devices:
-        on = SingleDeviceSharding(device)
-        args = jax.tree.map(lambda a: jax.ShapeDtypeStruct((width,) + a.shape[1:], a.dtype, sharding=on), inputs)
-        programs.append(mapped.lower(*args, *[jax.device_put(a, device) for a in shared]).compile())
-    compile_s = time.perf_counter() - start
-    memory = _memory(programs[0])
+    programs, compile_s, memory = None, 0.0, None
     shared_on = [[jax.device_put(a, device) for a in shared] for device in devices]
-    mesh = Mesh(np.array(devices), (AXIS,))
+    sharding = NamedSharding(Mesh(np.array(devices), (AXIS,)), PartitionSpec(AXIS))
 
     def evaluate(lo, hi):
         """Dispatch every device's slice of the chunk (asynchronously), then assemble one
@@ -193,29 +197,38 @@ def run_study(realise, n: int, seed: int = 0, chunk: int = 32, store=None, finge
         outs = [program(*jax.device_put(jax.tree.map(lambda a: a[d * width:(d + 1) * width], rows), device),
                         *shared_on[d]) for d, (program, device) in enumerate(zip(programs, devices))]
         return jax.tree.map(lambda *shards: jax.make_array_from_single_device_arrays(
-            (chunk,) + shards[0].shape[1:], NamedSharding(mesh, PartitionSpec(AXIS)), list(shards)), *outs)
+            (chunk,) + shards[0].shape[1:], sharding, list(shards)), *outs)
 
-    saver = None if store is None else _Store(store, {"n": n, "seed": seed, "chunk": chunk,
-                                                       "fingerprint": fingerprint})
     n_chunks = -(-n // chunk)
-    parts, run_s, computed, timings = [], 0.0, 0, []
+    found, run_s, computed, timings, missing = [], 0.0, 0, [], []
     with tqdm(total=n, desc=description, unit="real", disable=not progress) as bar:
         for index in range(n_chunks):
             lo, hi = index * chunk, min(n, (index + 1) * chunk)
             values = None if saver is None else saver.load(index)
-            if values is None:
+            if values is None and index % parts_count == part_index:
+                if programs is None:
+                    programs, compile_s, memory = _compile(mapped, devices, width, inputs, shared)
                 t0 = time.perf_counter()
-                out = evaluate(lo, hi)
-                values = {k: v[: hi - lo] for k, v in _gather(jax.block_until_ready(out)).items()}
+                out = jax.block_until_ready(evaluate(lo, hi))
+                values = {k: np.asarray(v)[: hi - lo] for k, v in out.items()}
                 timings.append(time.perf_counter() - t0)
                 run_s += timings[-1]
                 computed += hi - lo
                 if saver is not None:
                     saver.save(index, values)
-            parts.append(values)
+            if values is None:
+                missing.append(index)
+            else:
+                found.append((np.arange(lo, hi), values))
             bar.update(hi - lo)
-    stacked = {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
-    return StudyResult(stacked, compile_s, run_s, computed, chunk, n_dev, memory, timings)
+    if saver is not None and missing:  # other parts may have finished meanwhile
+        late = [(i, saver.load(i)) for i in missing]
+        found += [(np.arange(i * chunk, min(n, (i + 1) * chunk)), v) for i, v in late if v is not None]
+        missing = [i for i, v in late if v is None]
+        found.sort(key=lambda item: item[0][0])
+    stacked = {} if not found else {k: np.concatenate([v[k] for _, v in found]) for k in found[0][1]}
+    index = np.concatenate([i for i, _ in found]) if found else np.zeros(0, dtype=int)
+    return StudyResult(stacked, compile_s, run_s, computed, chunk, len(devices), memory, timings, index, missing)
 
 
 def _slice(inputs, lo, hi, size):

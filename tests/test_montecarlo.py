@@ -198,6 +198,7 @@ def test_brazilian_first_crack_is_central_and_tensile():
     v = run_study(realise, 1, shared=shared, progress=False).values
     x = np.asarray(spec.points)[:, 0]
     assert v["tensile_fraction"][0] == 1.0 and v["crack_spread"][0] < 0.1 and np.min(np.abs(x)) < 1.0
+    np.testing.assert_allclose(v["peak_load"] * float(spec.stress_per_load), v["strength"], rtol=1e-15)
 
 
 def test_gradient_of_the_mean_bts_matches_central_differences():
@@ -248,6 +249,25 @@ def test_store_resumes_and_refuses_another_study(tmp_path):
     with pytest.raises(StudyStoreError, match="fingerprint"):
         run_study(lambda k: {"s": realise(k, Weibull(5.0, 1.0))}, 40, chunk=10, store=tmp_path,
                   fingerprint="something else", progress=False)
+
+
+def test_parts_sharing_a_store_compute_disjoint_chunks(tmp_path):
+    """Two parts (as two processes or hosts would run them) split the chunks of one study
+    through its store; the first returns its own chunks and names the missing ones, the
+    second finds everything, and a last call loads the complete study without compiling,
+    equal to an unsplit run."""
+    realise = chain(8)
+    run = lambda **kw: run_study(lambda k: {"s": realise(k, Weibull(5.0, 1.0))}, 40, chunk=10,  # noqa: E731
+                                 progress=False, **kw)
+    first = run(store=tmp_path, part=(0, 2))
+    assert first.computed == 20 and first.missing == [1, 3] and list(first.realisations[:10]) == list(range(10))
+    second = run(store=tmp_path, part=(1, 2))
+    assert second.computed == 20 and second.missing == []
+    whole, plain = run(store=tmp_path), run()
+    assert whole.computed == 0 and whole.compile_s == 0.0
+    np.testing.assert_array_equal(whole.values["s"], plain.values["s"])
+    with pytest.raises(ValueError, match="store"):
+        run(part=(0, 2))
 
 
 KILLED = textwrap.dedent("""
