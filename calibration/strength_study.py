@@ -196,11 +196,12 @@ def _strengths(key, specimen, tensile, cohesion, correlated):
     return _field(k_t, tensile, n, correlated), _field(k_c, cohesion, n, correlated)
 
 
-SOLVERS = ("dense", "low_rank", "refactor")
+SOLVERS = ("auto", "dense", "low_rank", "refactor")
+DENSE_DOF_LIMIT = 11_000  # "auto" shares a dense flexibility matrix up to this size (~1 GB)
 
 
 def strength_realisation(specimen: BrittleSpecimen, kn, kt, tensile, cohesion, tan_phi,
-                         correlation_length: float | None = None, solver: str = "dense"):
+                         correlation_length: float | None = None, solver: str = "auto"):
     """``(realise, shared)`` for :func:`jaxdem.montecarlo.run_study`: ``realise(key,
     *shared)`` returns the measures of the module docstring.
 
@@ -209,12 +210,16 @@ def strength_realisation(specimen: BrittleSpecimen, kn, kt, tensile, cohesion, t
     sampled independently per bond from two subkeys of the realisation's key, with the
     exponential spatial correlation of ``correlation_length`` (packing units) if given.
     ``solver``: ``"dense"`` computes the specimen's flexibility matrix once here and
-    shares it with every realisation (``n_dof^2`` floats); with ``"low_rank"`` every
-    break costs two sparse back-substitutions; ``"refactor"`` refactorises the damaged
-    assembly at every break (the reference).
+    shares it with every realisation (``n_dof^2`` floats: twice the speed of sparse
+    back-substitutions at 2 000 disks); with ``"low_rank"`` every break costs two sparse
+    back-substitutions; ``"refactor"`` refactorises the damaged assembly at every break
+    (the reference); ``"auto"``: ``"dense"`` up to :data:`DENSE_DOF_LIMIT` DOFs, else
+    ``"low_rank"``.
     """
     if solver not in SOLVERS:
         raise ValueError(f"unknown solver {solver!r}; use one of {SOLVERS}")
+    if solver == "auto":
+        solver = "dense" if specimen.system.n_dof <= DENSE_DOF_LIMIT else "low_rank"
     correlated = None if correlation_length is None else CorrelatedNormal(
         np.asarray(specimen.points), correlation_length)
 
