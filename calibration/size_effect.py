@@ -108,6 +108,10 @@ def _markdown(report) -> str:
                      f"+- {s['se_mean']:.4f} | {s['cov']:.3f} | {w['modulus']:.1f} ({w['modulus_interval'][0]:.1f}-"
                      f"{w['modulus_interval'][1]:.1f}) | {r['first_crack']['mean']:.4f} | {r['broken']:.1f} | "
                      f"{r['tensile_fraction']:.2f} | {r['bracketed']:.2f} | {r['rate']:.1f} |")
+    short = [f"{r['size']} ({100 * r['bracketed']:.0f} %)" for r in report["sizes"] if r["bracketed"] < 1.0]
+    if short:
+        lines += ["", f"Not every run reached its peak within {setup['steps']} breaks (sizes and the fraction that did: "
+                  f"{', '.join(short)}); their strengths are lower bounds: raise --steps."]
     return "\n".join(lines + [""])
 
 
