@@ -33,6 +33,7 @@ def run_scene(scene_path: Path, out: Path, method: str | None = None) -> str:
     from .output import summary_table, write_results
     from .plotting import force_chain
     from .scene import Scene
+    from .vtk import spfc_grid
 
     t0 = time.perf_counter()
     scene = Scene.from_toml(scene_path)
@@ -44,10 +45,11 @@ def run_scene(scene_path: Path, out: Path, method: str | None = None) -> str:
     t2 = time.perf_counter()
     write_results(scene, solution, out)
     force_chain(scene, solution, out / "force_chains.png")
+    spfc_grid(scene.topology, solution.displacement, solution.contact_force).write(out / "state.vtu")
     t3 = time.perf_counter()
     table = summary_table(scene, solution, {"build scene": t1 - t0, "compile + solve": t2 - t1, "write outputs": t3 - t2})
     (out / "summary.txt").write_text(table + "\n")
-    return f"{scene.title}\n{table}\nwrote {out}/disks.csv, contacts.csv, walls.csv, summary.txt, force_chains.png"
+    return f"{scene.title}\n{table}\nwrote {out}/disks.csv, contacts.csv, walls.csv, summary.txt, force_chains.png, state.vtu"
 
 
 def _demo(out: Path) -> str:

@@ -63,15 +63,9 @@ def fhem_deformed(mesh, U, stress, path, component: int = 0, magnify: float | No
     defaults to 10 % of the mesh size over the largest displacement.
     """
     U = np.asarray(U)
-    per_edge = U.shape[0] // mesh.edge_cell.size
     if magnify is None:
         magnify = 0.1 * max(mesh.width, mesh.height) / max(np.abs(U).max(), 1e-300)
-    polygons = []
-    for c, (cell, centre) in enumerate(zip(mesh.cells, mesh.centres)):
-        edges = np.arange(mesh.cell_first_edge[c], mesh.cell_first_edge[c + 1])
-        first, last = edges * per_edge, edges * per_edge + per_edge - 1
-        vertex_u = 0.5 * (U[first] + U[np.roll(last, 1)])  # vertex k: between edges k - 1 and k
-        polygons.append(centre + cell * mesh.a + magnify * vertex_u)
+    polygons = [x + magnify * u for x, u in zip(mesh.vertices(), mesh.vertex_displacements(U))]
     fig, ax = plt.subplots(figsize=(7, 7 * max(0.3, min(2.0, mesh.height / mesh.width))))
     collection = PolyCollection(polygons, array=np.asarray(stress)[:, component], cmap="viridis",
                                 edgecolors="k", linewidths=0.3)

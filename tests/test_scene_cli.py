@@ -59,6 +59,10 @@ def test_cli_solve_writes_csv_outputs(tmp_path, capsys):
     assert np.allclose(contacts["N"], np.asarray(sol.contact_force)[:, 0], rtol=1e-15, atol=1e-12)
     png = (tmp_path / "out" / "force_chains.png").read_bytes()
     assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 10_000
+    import meshio
+
+    vtu = meshio.read(tmp_path / "out" / "state.vtu")  # ParaView file: the same numbers
+    np.testing.assert_array_equal(vtu.point_data["displacement"][:, 1], disks["uy"])
 
 
 def test_demo_runs_on_shipped_data(tmp_path, capsys):

@@ -77,6 +77,23 @@ class PolygonMesh:
         """Relative area error of the cells against the exact domain."""
         return (self.area - self.exact_area) / self.exact_area
 
+    def vertices(self) -> list:
+        """Per cell, its ``(k, 2)`` vertices in user units."""
+        return [centre + cell * self.a for cell, centre in zip(self.cells, self.centres)]
+
+    def vertex_displacements(self, U) -> list:
+        """Per cell, ``(k, 2)`` displacements of its vertices from the nodal ``U``
+        ``(nodes, 2)`` (``n`` nodes per edge): vertex ``k`` moves with the mean of the two
+        boundary nodes beside it (the last node of edge ``k - 1``, the first of edge ``k``)."""
+        U = np.asarray(U)
+        per_edge = U.shape[0] // self.edge_cell.size
+        out = []
+        for c in range(self.n_cells):
+            edges = np.arange(self.cell_first_edge[c], self.cell_first_edge[c + 1])
+            first, last = edges * per_edge, edges * per_edge + per_edge - 1
+            out.append(0.5 * (U[first] + U[np.roll(last, 1)]))
+        return out
+
 
 def _area(v):
     w = np.roll(v, -1, axis=0)
