@@ -73,8 +73,9 @@ def realisation_keys(seed: int, n: int):
 @dataclass
 class StudyResult:
     """``values``: each output of ``realise`` stacked over realisations (numpy);
-    ``compile_s``: compilation time (0 when every chunk came from the store); ``run_s``: time spent computing chunks this call
-    (loaded chunks excluded); ``computed``: realisations computed this call;
+    ``compile_s``: compilation time (0 when every chunk came from the store); ``run_s``:
+    time spent computing chunks this call (loaded chunks excluded); ``computed``:
+    realisations computed this call;
     ``memory_bytes``: XLA's temporary plus output memory of one chunk (``None`` where the
     backend does not report it, or nothing was compiled); ``realisations``: the indices
     of the realisations in ``values``; ``missing``: the chunks neither stored nor

@@ -13,7 +13,6 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
-from scipy.special import gamma
 
 import jaxdem as jd
 from calibration.strength_study import brazilian_specimen, strength_realisation, tension_strip
