@@ -48,7 +48,7 @@ import jax.numpy as jnp
 from jaxtyping import Array, Bool, Float, Int
 
 from .linear import linear_solve
-from .static import StaticSolution, constrained_solve, reduce_to_free, solve_static
+from .static import StaticSolution, constrained_solve, reduce_to_free, scaled_problem, solve_static
 
 MAX_ACTIVE_SET = 30  # closed-set iterations per break
 
@@ -151,13 +151,6 @@ def sequentially_linear(system, kn, kt, tensile, cohesion, tan_phi, reading, ste
     return SequentialResult(loads, broken, modes, settled, rel, carry[0])
 
 
-def _intact(system, params):
-    """``(k_ref, values)``: the reference stiffness and the scaled matrix of the intact
-    assembly (the scaling of :func:`~jaxdem.solve.solve_static`)."""
-    k_ref = jnp.sum(params.kn * system.mask) / jnp.maximum(jnp.sum(system.mask), 1.0)
-    return k_ref, system.pattern.assemble(system.stiffness_blocks(jnp.stack([params.kn, params.kt], axis=1) / k_ref))
-
-
 def flexibility_matrix(system, kn, kt, method: str = "auto"):
     """The dense inverse ``(n_dof, n_dof)`` of the intact, supported assembly in the
     scaled units of the low-rank update (``n_dof^2`` floats: 330 MB for 2 000 disks).
@@ -165,11 +158,15 @@ def flexibility_matrix(system, kn, kt, method: str = "auto"):
     turns each break's two back-substitutions into a gather of the bond's columns."""
     from ..models.spfc import spfc_params
 
-    params = spfc_params(system, kn, kt)
-    _, values = _intact(system, params)
+    values = scaled_problem(system, spfc_params(system, kn, kt)).values
     reduced = reduce_to_free(system.pattern, values, system.free)
-    eye = jnp.eye(system.n_dof, dtype=system.dtype)
-    return jax.vmap(lambda c: linear_solve(system.pattern, reduced, c, method), in_axes=1, out_axes=1)(eye)
+    return _solve_columns(system, reduced, jnp.eye(system.n_dof, dtype=system.dtype), method)
+
+
+def _solve_columns(system, reduced, columns, method):
+    """``K_0^-1 columns`` for the supported intact matrix ``reduced``, column by column
+    (one host call for all of them with the CHOLMOD backend)."""
+    return jax.vmap(lambda c: linear_solve(system.pattern, reduced, c, method), in_axes=1, out_axes=1)(columns)
 
 
 def _closed_set(solver, carry):
@@ -192,7 +189,7 @@ def _closed_set(solver, carry):
 def _solution(system, params, k_eff, U):
     """``(StaticSolution, relative residual)`` of displacements ``U`` (user units) of the
     assembly with springs ``k_eff``."""
-    F = jnp.stack(k_eff, axis=1) * system.jumps(U) * system.mask[:, None]
+    F = system.contact_forces(U, eqx.tree_at(lambda p: (p.kn, p.kt), params, k_eff))
     imbalance = system.generalised_forces(F) - system.external_forces(params)
     fixed = ~system.free.reshape(U.shape)
     reaction = jnp.where(fixed, imbalance, 0.0)
@@ -211,9 +208,8 @@ class _Refactor:
 
     def solve(self, carry, closed):
         k_eff = self.effective(carry[0], closed)
-        params = eqx.tree_at(lambda p: (p.kn, p.kt), self.params, k_eff)
-        sol = solve_static(self.system, params, method=self.method)
-        return _solution(self.system, params, k_eff, sol.displacement)
+        sol = solve_static(self.system, eqx.tree_at(lambda p: (p.kn, p.kt), self.params, k_eff), method=self.method)
+        return _solution(self.system, self.params, k_eff, sol.displacement)
 
     def compressed(self, carry, closed):
         """The open bonds in compression when ``closed`` are closed."""
@@ -231,12 +227,11 @@ class _LowRank:
     def __init__(self, system, params, effective, steps, residual, method, flexibility):
         self.system, self.params, self.effective = system, params, effective
         self.steps, self.residual, self.method, self.flexibility = steps, residual, method, flexibility
-        self.k_ref, values = _intact(system, params)
-        force_unit = self.k_ref * system.length * jnp.array([1.0, 1.0, system.length][: system.dpb], dtype=system.dtype)
-        load = (system.external_forces(params) / force_unit).reshape(-1)
-        u_presc = jnp.where(system.free, 0.0, (params.prescribed / system.dof_scale()).reshape(-1))
-        self.x0, _ = constrained_solve(system.pattern, values, load, system.free, u_presc, method)
-        self.reduced = reduce_to_free(system.pattern, values, system.free)
+        problem = scaled_problem(system, params)
+        self.k_ref = problem.k_ref
+        self.x0, _ = constrained_solve(system.pattern, problem.values, problem.load, system.free, problem.u_presc,
+                                       method)
+        self.reduced = reduce_to_free(system.pattern, problem.values, system.free)
 
     def start(self):
         n, r = self.system.n_dof, 2 * self.steps
@@ -283,8 +278,7 @@ class _LowRank:
         if self.flexibility is None:
             columns = jnp.zeros((system.n_dof, 2), dtype=system.dtype).at[dofs].add(b.T)
             columns = jnp.where(system.free[:, None], columns, 0.0)
-            new = jax.vmap(lambda c: linear_solve(system.pattern, self.reduced, c, self.method),
-                           in_axes=1, out_axes=1)(columns)
+            new = _solve_columns(system, self.reduced, columns, self.method)
         else:  # K0^-1 P_f B^T from the flexibility's columns of the bond's DOFs
             new = self.flexibility[:, dofs] @ (jnp.where(system.free[dofs], 1.0, 0.0)[:, None] * b.T)
         new = jnp.where(done, 0.0, new)

@@ -18,7 +18,7 @@ solving and turns a failed solve into :class:`SingularAssemblyError`.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, NamedTuple
 
 import equinox as eqx
 import jax
@@ -74,6 +74,32 @@ def constrained_solve(pattern, values, load, free, u_presc, method="auto", maxit
     return linear_solve(pattern, reduced, rhs, method, maxiter=maxiter, symmetric=symmetric), coupling
 
 
+class ScaledProblem(NamedTuple):
+    """The scaled linear problem of an SPFC assembly (module docstring): ``k_ref`` the
+    mean active ``k_n``, ``force_unit`` per DOF kind, the matrix ``values`` on the
+    system's pattern, the scaled ``load`` (external forces less eigenforces) and the
+    prescribed values ``u_presc``, both ``(n_dof,)``."""
+
+    k_ref: Float[Array, ""]
+    force_unit: Float[Array, " dpb"]
+    values: Float[Array, " nnz"]
+    load: Float[Array, " n"]
+    u_presc: Float[Array, " n"]
+
+
+def scaled_problem(system: SPFCSystem, params: SPFCParams) -> ScaledProblem:
+    """Assemble the scaled problem that :func:`solve_static` solves."""
+    mask = system.mask
+    k_ref = jnp.sum(params.kn * mask) / jnp.maximum(jnp.sum(mask), 1.0)
+    force_unit = k_ref * system.length * jnp.array([1.0, 1.0, system.length][: system.dpb], dtype=system.dtype)
+    values = system.pattern.assemble(system.stiffness_blocks(jnp.stack([params.kn, params.kt], axis=1) / k_ref))
+    load = system.external_forces(params) / force_unit
+    if params.eigen is not None:
+        load = load - system.generalised_forces(params.eigen) / force_unit
+    u_presc = jnp.where(system.free, 0.0, (params.prescribed / system.dof_scale()).reshape(-1))
+    return ScaledProblem(k_ref, force_unit, values, load.reshape(-1), u_presc)
+
+
 def solve_static(
     system: SPFCSystem, params: SPFCParams, method: str = "auto", maxiter: int | None = None
 ) -> StaticSolution:
@@ -90,24 +116,12 @@ def solve_static(
     **Returns:** a :class:`StaticSolution`.
     """
     free = system.free
-    mask = system.mask
-    k_ref = jnp.sum(params.kn * mask) / jnp.maximum(jnp.sum(mask), 1.0)
-    force_unit = k_ref * system.length * jnp.array([1.0, 1.0, system.length][: system.dpb], dtype=system.dtype)
-    k_scaled = jnp.stack([params.kn, params.kt], axis=1) / k_ref
-
-    values = system.pattern.assemble(system.stiffness_blocks(k_scaled))
-    f_ext = system.external_forces(params)
-    load = f_ext / force_unit
-    if params.eigen is not None:
-        load = load - system.generalised_forces(params.eigen) / force_unit
-    load = load.reshape(-1)
-    u_presc = jnp.where(free, 0.0, (params.prescribed / system.dof_scale()).reshape(-1))
-
+    k_ref, force_unit, values, load, u_presc = scaled_problem(system, params)
     u, coupling = constrained_solve(system.pattern, values, load, free, u_presc, method, maxiter)
 
     U = u.reshape(system.n_bodies, system.dpb) * system.dof_scale()
     F = system.contact_forces(U, params)
-    imbalance = system.generalised_forces(F) - f_ext
+    imbalance = system.generalised_forces(F) - system.external_forces(params)
     reaction = jnp.where(free.reshape(U.shape), 0.0, imbalance)
     scaled = (imbalance / force_unit).reshape(-1)
     scale = jnp.linalg.norm(load) + jnp.linalg.norm(jnp.where(free, coupling, 0.0)) + jnp.linalg.norm(
