@@ -120,15 +120,10 @@ def padded_with_ghosts(topology: ContactTopology, n_disks: int, n_contacts: int)
               for k in (0, 1))
     far = topology.centre.max(axis=0) + 10.0 * topology.radius.max()
     centre = np.concatenate([topology.centre, far + 3.0 * topology.radius.max() * np.arange(ghosts)[:, None]])
-
-    def pad(a, value=0.0):
-        return np.concatenate([a, np.full((extra,) + a.shape[1:], value, dtype=a.dtype)])
-
-    return replace(topology, n_disks=n_disks, centre=centre,
+    padded = topology.padded(n_contacts)  # masked slots; here they join ghost pairs, not body 0 to itself
+    return replace(padded, n_disks=n_disks, centre=centre,
                    radius=np.concatenate([topology.radius, np.full(ghosts, topology.radius.mean())]),
-                   i=np.concatenate([topology.i, gi]), j=np.concatenate([topology.j, gj]),
-                   normal=pad(topology.normal), point=pad(topology.point), branch=pad(topology.branch),
-                   shift=pad(topology.shift), gap=pad(topology.gap), mask=pad(topology.mask, False))
+                   i=np.concatenate([topology.i, gi]), j=np.concatenate([topology.j, gj]))
 
 
 def _ghosts_fit(ghosts: int, extra: int) -> bool:
