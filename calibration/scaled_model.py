@@ -97,7 +97,7 @@ def spfc_tunnel(tunnel: Tunnel, mean_radius: float = 5e-3, seed: int = 0, bond_g
     outside = np.linalg.norm(raw.x - tunnel.centre, axis=1) >= tunnel.radius + raw.r
     block = raw.subset(outside)
     packing = remove_floating(block, bond_gap, 3, walls=[jd.platen(block, "bottom"), jd.platen(block, "top")])
-    system, (_, top, _, _), _ = glued_platens(packing, bond_gap)
+    system, (_, top, _, _), _, _ = glued_platens(packing, bond_gap)
     check_supports(system, jd.spfc_params(system, 1.0, 1.0))  # named errors, not NaN, for loose disks
     distance = np.linalg.norm(packing.x[None] - tunnel.gauge_points()[:, None], axis=2)
     nearest = np.argsort(distance, axis=1)[:, :GAUGE_DISKS]  # on the opening's surface, about its point

@@ -122,10 +122,7 @@ def _brittle(system, topology, top, stress_per_load, half_width, direction, step
 
 
 def _between_platens(packing, bond_gap, steps, kind, capacity=None, length=None):
-    system, (_, top, _, _), _ = glued_platens(packing, bond_gap, capacity, length)
-    topology = jd.detect_contacts(packing, contact_tol=bond_gap)
-    if capacity is not None:
-        topology = jd.geometry.padded_with_ghosts(topology, *capacity)
+    system, (_, top, _, _), _, topology = glued_platens(packing, bond_gap, capacity, length)
     axis_x = 0.5 * (packing.x[:, 0].min() + packing.x[:, 0].max())
     half_width = np.max(np.abs(packing.x[:, 0] - axis_x) + packing.r)
     if kind == "brazilian":

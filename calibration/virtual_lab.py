@@ -42,10 +42,11 @@ PAST_PEAK = 0.2  # a platen run stops when its load has fallen this fraction bel
 
 
 def glued_platens(packing, bond_gap, capacity=None, length=None):
-    """``(system, faces, height)``: the SPFC system of ``packing`` (bonds across gaps up to
-    ``bond_gap``) with every DOF of the disks touching its bottom and top faces prescribed
-    (rigid platens glued to them); ``faces``: the disk indices touching the bottom, top,
-    left and right faces; ``height``: between the bottom and top faces. With ``capacity``
+    """``(system, faces, height, topology)``: the SPFC system of ``packing`` (bonds across
+    gaps up to ``bond_gap``, their ``topology``) with every DOF of the disks touching its
+    bottom and top faces prescribed (rigid platens glued to them); ``faces``: the disk
+    indices touching the bottom, top, left and right faces; ``height``: between the bottom
+    and top faces. With ``capacity``
     ``(n_disks, n_contacts)`` the system is padded with fixed ghost disks
     (``geometry.padded_with_ghosts``) and uses the solver length unit ``length``, so
     that systems of several packings can be stacked."""
@@ -59,7 +60,7 @@ def glued_platens(packing, bond_gap, capacity=None, length=None):
     fixed[faces[0]] = fixed[faces[1]] = True
     fixed[packing.n:] = True
     return (jd.spfc_system(topology, fixed=fixed, length=length), faces,
-            float(walls[1].point[1] - walls[0].point[1]))
+            float(walls[1].point[1] - walls[0].point[1]), topology)
 
 
 def _platen_run(packing, bond_gap, width, fractions, confinement=0.0):
@@ -76,7 +77,7 @@ def _platen_run(packing, bond_gap, width, fractions, confinement=0.0):
     from jaxdem.contact import bond_params
     from jaxdem.solve.incremental import LoadPath, run_spfc
 
-    system, (bottom, top, left, right), height = glued_platens(packing, bond_gap)
+    system, (bottom, top, left, right), height, _ = glued_platens(packing, bond_gap)
     unit = np.zeros((len(fractions), system.n_bodies, 3))
     unit[:, top, 1] = -np.asarray(fractions)[:, None] * height
     unit = jnp.asarray(unit)

@@ -380,7 +380,7 @@ def test_ghost_padding_keeps_the_solution():
     n_contacts = jd.detect_contacts(packing, contact_tol=0.15).n_contacts
     results = []
     for capacity in (None, (packing.n + 6, n_contacts + 9)):
-        system, (_, top, _, _), _ = glued_platens(packing, 0.15, capacity, length=1.0)
+        system, (_, top, _, _), _, _ = glued_platens(packing, 0.15, capacity, length=1.0)
         unit = np.zeros((system.n_bodies, 3))
         unit[top, 1] = -1.0
         results.append(jd.solve.solve(system, jd.spfc_params(system, 1.0, 0.3, prescribed=unit)).displacement[: packing.n])
