@@ -60,6 +60,16 @@ def test_correlated_field_has_the_exponential_correlation():
     assert abs(s.mean() - float(Weibull(6.0, 1.0).mean())) < 0.01
 
 
+def test_bad_strengths_and_stiffnesses_of_a_sequential_run_are_named():
+    """A NaN or negative strength or stiffness handed to the SLA is a named error, not a
+    NaN strength."""
+    spec = tension_strip(4, 4, steps=2)
+    for bad in (dict(tensile=np.nan), dict(cohesion=-1.0), dict(kn=0.0)):
+        args = dict(kn=1.0, kt=0.25, tensile=1.0, cohesion=2.0, tan_phi=0.5) | bad
+        with pytest.raises(InvalidParameterError, match=next(iter(bad))):
+            spec.run(**args)
+
+
 def test_bad_distributions_are_named():
     with pytest.raises(InvalidParameterError, match="modulus"):
         Weibull(-1.0, 1.0)

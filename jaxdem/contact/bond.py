@@ -159,19 +159,14 @@ def bond_law(jump, state: ContactState, p: BondParams, eigen=None):
     return jnp.stack([normal, shear], axis=-1), ContactState(kappa, slip)
 
 
-def bond_params(n: int, kn, kt, tensile, cohesion, tan_phi=0.0, tan_phi_r=None, width=0.0,
-                residual=RESIDUAL, exponent=None, delta_ref=None, k0=None, shear_breaks=True,
-                cohesion_in_tension=True, dtype=jnp.float64) -> BondParams:
-    """:class:`BondParams` for ``n`` contacts, scalars broadcast; ``tan_phi_r``
-    defaults to ``tan_phi``. Concrete values are checked
-    (:class:`~jaxdem.errors.InvalidParameterError`): stiffnesses positive,
-    strengths, friction, width and residual non-negative, everything finite."""
+def check_law_values(**values) -> None:
+    """Raise :class:`~jaxdem.errors.InvalidParameterError` naming the first concrete value
+    that is not finite, or not positive (``kn``, ``kt``) or non-negative (the others:
+    strengths, friction, width, residual); traced values are skipped."""
     from ..elements.kelvin import is_traced
     from ..errors import InvalidParameterError
 
-    tan_phi_r = tan_phi if tan_phi_r is None else tan_phi_r
-    values = dict(kn=kn, kt=kt, tensile=tensile, cohesion=cohesion, tan_phi=tan_phi, tan_phi_r=tan_phi_r)
-    for name, v in dict(values, width=width, residual=residual).items():
+    for name, v in values.items():
         if is_traced(v):
             continue
         a = np.asarray(v, dtype=np.float64)
@@ -179,6 +174,20 @@ def bond_params(n: int, kn, kt, tensile, cohesion, tan_phi=0.0, tan_phi_r=None, 
         if not np.all(np.isfinite(a)) or np.any(a <= 0 if positive else a < 0):
             raise InvalidParameterError(
                 f"contact law parameter {name} must be finite and {'positive' if positive else 'non-negative'}")
+
+
+def bond_params(n: int, kn, kt, tensile, cohesion, tan_phi=0.0, tan_phi_r=None, width=0.0,
+                residual=RESIDUAL, exponent=None, delta_ref=None, k0=None, shear_breaks=True,
+                cohesion_in_tension=True, dtype=jnp.float64) -> BondParams:
+    """:class:`BondParams` for ``n`` contacts, scalars broadcast; ``tan_phi_r``
+    defaults to ``tan_phi``. Concrete values are checked
+    (:class:`~jaxdem.errors.InvalidParameterError`): stiffnesses positive,
+    strengths, friction, width and residual non-negative, everything finite."""
+    from ..errors import InvalidParameterError
+
+    tan_phi_r = tan_phi if tan_phi_r is None else tan_phi_r
+    values = dict(kn=kn, kt=kt, tensile=tensile, cohesion=cohesion, tan_phi=tan_phi, tan_phi_r=tan_phi_r)
+    check_law_values(**values, width=width, residual=residual)
     if exponent is not None and delta_ref is None:
         raise InvalidParameterError("the nonlinear normal stiffness (eq. 21) needs a reference length delta_ref")
 

@@ -118,10 +118,13 @@ def sequentially_linear(system, kn, kt, tensile, cohesion, tan_phi, reading, ste
       these ``kn, kt`` (faster breaks), or ``None`` (two back-substitutions per break).
     - `method`: linear solver (:func:`~jaxdem.solve.linear_solve`).
 
-    **Returns:** a :class:`SequentialResult`.
+    **Returns:** a :class:`SequentialResult`. Concrete non-finite or negative parameters
+    raise :class:`~jaxdem.errors.InvalidParameterError`.
     """
+    from ..contact.bond import check_law_values
     from ..models.spfc import spfc_params
 
+    check_law_values(kn=kn, kt=kt, tensile=tensile, cohesion=cohesion, tan_phi=tan_phi, residual=residual)
     if update not in ("low_rank", "refactor"):
         raise ValueError(f"unknown update {update!r}; use 'low_rank' or 'refactor'")
     nc = system.n_contacts
