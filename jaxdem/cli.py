@@ -1,23 +1,33 @@
-"""The ``jaxdem`` command line.
+"""The ``jaxdem`` command line (``jaxdem --help``, ``jaxdem COMMAND --help``).
 
-- ``jaxdem solve SCENE.toml --out DIR``: static SPFC solve of a scene file; writes
-  ``disks.csv``, ``contacts.csv``, ``walls.csv``, ``summary.txt`` and
-  ``force_chains.png`` into ``DIR`` and prints the summary table.
+- ``jaxdem run SCENE.toml --out DIR``: run a scene of either model (a linear solve,
+  or an incremental run with contact laws, with a progress bar and resume); writes
+  tables, ParaView files, figures and a summary (:mod:`jaxdem.runner`).
+- ``jaxdem solve``: the same as ``run`` (kept for the first scene files).
+- ``jaxdem plot DIR``: redraw the figures of a run folder (another increment, a
+  subset), or the Pareto plots of a report folder.
+- ``jaxdem report --out DIR [--full]``: the error-against-run-time studies and the
+  stability matrix, as a Markdown report with tables and plots (:mod:`jaxdem.report`).
 - ``jaxdem demo [--out DIR]``: the shipped example (a seeded random polydisperse
   packing compressed between platens): rebuilds the packing from its seed, checks
-  it against the shipped CSV, then solves it like ``jaxdem solve``.
+  it against the shipped CSV, then runs it like ``jaxdem run``.
 """
 
 from __future__ import annotations
 
 import argparse
-import time
-from dataclasses import replace
+import json
 from importlib import resources
 from pathlib import Path
 
 DEMO_SEED = 7
 DEMO_DISKS = 600
+
+SCENE_HELP = """A scene is a TOML file; `model = "spfc"` (default: disks, [packing], [springs],
+[[walls]], [[disks]]) or `model = "fhem"` ([mesh], [material], [[faces]]). Optional
+for both: [gravity], [eigenforces] / [eigenstrain], [solver], and [law] with
+[increments] for an incremental run with contact laws (proportional load path).
+What a scene leaves out is not computed. The schema is in the README ("Scenes")."""
 
 
 def demo_packing():
@@ -28,34 +38,11 @@ def demo_packing():
     return remove_floating(packing.scaled(1e-3), contact_tol=0.05, min_contacts=2)
 
 
-def run_scene(scene_path: Path, out: Path, method: str | None = None) -> str:
-    """Solve a scene file, write its outputs into ``out``; returns the summary table."""
-    from .output import summary_table, write_results
-    from .plotting import force_chain
-    from .scene import Scene
-    from .vtk import spfc_grid
-
-    t0 = time.perf_counter()
-    scene = Scene.from_toml(scene_path)
-    if method:
-        scene = replace(scene, method=method)
-    t1 = time.perf_counter()
-    solution = scene.solve()
-    solution.displacement.block_until_ready()
-    t2 = time.perf_counter()
-    write_results(scene, solution, out)
-    force_chain(scene, solution, out / "force_chains.png")
-    spfc_grid(scene.topology, solution.displacement, solution.contact_force).write(out / "state.vtu")
-    t3 = time.perf_counter()
-    table = summary_table(scene, solution, {"build scene": t1 - t0, "compile + solve": t2 - t1, "write outputs": t3 - t2})
-    (out / "summary.txt").write_text(table + "\n")
-    return f"{scene.title}\n{table}\nwrote {out}/disks.csv, contacts.csv, walls.csv, summary.txt, force_chains.png, state.vtu"
-
-
 def _demo(out: Path) -> str:
     import numpy as np
 
     from .geometry import read_csv
+    from .runner import run_scene
 
     data = resources.files("jaxdem") / "data"
     with resources.as_file(data) as folder:
@@ -66,22 +53,76 @@ def _demo(out: Path) -> str:
         return head + "\n" + run_scene(folder / "demo_scene.toml", out)
 
 
+def _plot(folder: Path, figures, increment: int) -> str:
+    import numpy as np
+
+    from .runner import draw
+    from .scene import load_scene
+
+    if (folder / "report.json").exists():
+        from .report import draw_report
+
+        made = draw_report(json.loads((folder / "report.json").read_text()), folder)
+    else:
+        if not (folder / "run.json").exists():
+            from .errors import SceneError
+
+            raise SceneError(f"{folder} holds neither run.json (jaxdem run) nor report.json (jaxdem report)")
+        run = json.loads((folder / "run.json").read_text())
+        with np.load(folder / "results.npz") as data:
+            results = {k: data[k] for k in data.files}
+        made = draw(load_scene(run["scene"]), results, folder, figures, increment)
+    return "wrote " + ", ".join(str(p) for p in made)
+
+
 def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(prog="jaxdem", description="Differentiable static DEM (SPFC) in JAX.")
-    sub = parser.add_subparsers(dest="command", required=True)
-    p_solve = sub.add_parser("solve", help="static solve of an SPFC scene file (TOML, schema in the README)")
-    p_solve.add_argument("scene", type=Path)
-    p_solve.add_argument("--out", type=Path, required=True, help="output folder")
-    p_solve.add_argument("--method", choices=["auto", "direct", "cg"], help="override the scene's linear solver")
-    p_demo = sub.add_parser("demo", help="solve the shipped example (random packing between platens)")
+    from .runner import FIGURES
+
+    parser = argparse.ArgumentParser(prog="jaxdem", description="Differentiable static DEM in JAX: the static "
+                                     "particle flow code (SPFC) and the free hexagon element method (FHEM).",
+                                     epilog=SCENE_HELP, formatter_class=argparse.RawDescriptionHelpFormatter)
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    for name, text in (("run", "run a scene file (either model; linear solve or incremental run with laws)"),
+                       ("solve", "the same as run")):
+        p = sub.add_parser(name, help=text, description=text + ".", epilog=SCENE_HELP,
+                           formatter_class=argparse.RawDescriptionHelpFormatter)
+        p.add_argument("scene", type=Path, help="the scene file (TOML)")
+        p.add_argument("--out", type=Path, required=True, help="output folder (a rerun resumes an interrupted "
+                       "incremental run from its checkpoint.npz)")
+        p.add_argument("--method", choices=["auto", "direct", "cholesky", "cg"],
+                       help="override the scene's linear solver")
+        p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p_plot = sub.add_parser("plot", help="redraw the figures of a run or report folder",
+                            description="Redraw the figures of a `jaxdem run` folder (from results.npz), or the "
+                            "Pareto and stability plots of a `jaxdem report` folder.")
+    p_plot.add_argument("folder", type=Path)
+    p_plot.add_argument("--figures", nargs="+", choices=FIGURES, default=list(FIGURES),
+                        help="which figures (default all that the run has)")
+    p_plot.add_argument("--increment", type=int, default=-1, help="state to draw (1-based; default the last)")
+    p_report = sub.add_parser("report", help="error-vs-runtime studies and the stability matrix (Markdown)",
+                              description="Run the error-against-run-time studies (FHEM elements and mesh sizes, "
+                              "linear solvers, smoothing widths) and the stability matrix (penalty, Poisson's "
+                              "ratio, unit scaling, float32/float64, all bonds broken, disconnected bodies); "
+                              "write report.md, report.json and plots.")
+    p_report.add_argument("--out", type=Path, required=True, help="output folder")
+    p_report.add_argument("--full", action="store_true", help="the full sizes (minutes) instead of the small ones")
+    p_demo = sub.add_parser("demo", help="run the shipped example (random packing between platens)")
     p_demo.add_argument("--out", type=Path, default=Path("out/demo"), help="output folder (default out/demo)")
     args = parser.parse_args(argv)
 
     from .errors import JaxdemError
 
     try:
-        if args.command == "solve":
-            print(run_scene(args.scene, args.out, args.method))
+        if args.command in ("run", "solve"):
+            from .runner import run_scene
+
+            print(run_scene(args.scene, args.out, args.method, progress=not args.no_progress))
+        elif args.command == "plot":
+            print(_plot(args.folder, args.figures, args.increment - 1 if args.increment > 0 else args.increment))
+        elif args.command == "report":
+            from .report import write_report
+
+            print(write_report(args.out, full=args.full))
         else:
             print(_demo(args.out))
     except JaxdemError as err:

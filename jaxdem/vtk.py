@@ -55,28 +55,30 @@ def spfc_grid(topology, displacement, force=None, intact=None):
     )
 
 
-def fhem_grid(mesh, U, stress):
+def fhem_grid(mesh, U, stress, cell_data=None):
     """A ``meshio.Mesh`` of an FHEM state: ``mesh`` a ``PolygonMesh``, ``U`` the nodal
-    displacements ``(nodes, 2)``, ``stress`` ``(n_cells, 3)``. Cells with the same number
-    of corners share a ``polygon`` block (meshio's blocks are rectangular)."""
+    displacements ``(nodes, 2)``, ``stress`` ``(n_cells, 3)``, more per-cell arrays in
+    ``cell_data`` (e.g. ``damage``). Cells with the same number of corners share a
+    ``polygon`` block (meshio's blocks are rectangular)."""
     meshio = _meshio()
     corners, moves = mesh.vertices(), mesh.vertex_displacements(U)
-    stress = np.asarray(stress, dtype=np.float64)
-    points, displacement, blocks, data = [], [], {}, {}
+    fields = {"stress": np.asarray(stress, dtype=np.float64)}
+    fields.update({k: np.asarray(v, dtype=np.float64) for k, v in (cell_data or {}).items()})
+    points, displacement, blocks, cells = [], [], {}, {}
     offset = 0
     for c, (x, u) in enumerate(zip(corners, moves)):
         k = len(x)
         points.append(x)
         displacement.append(u)
         blocks.setdefault(k, []).append(np.arange(offset, offset + k))
-        data.setdefault(k, []).append(stress[c])
+        cells.setdefault(k, []).append(c)
         offset += k
     sizes = sorted(blocks)
     return meshio.Mesh(
         _xyz(np.concatenate(points)),
         [("polygon", np.array(blocks[k])) for k in sizes],
         point_data={"displacement": _xyz(np.concatenate(displacement))},
-        cell_data={"stress": [np.array(data[k]) for k in sizes]},
+        cell_data={name: [v[cells[k]] for k in sizes] for name, v in fields.items()},
     )
 
 

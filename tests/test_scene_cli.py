@@ -6,7 +6,7 @@ import pytest
 import jaxdem as jd
 from jaxdem.cli import main
 from jaxdem.errors import SceneError
-from jaxdem.scene import Scene
+from jaxdem.scene import load_scene
 from jaxdem.solve import solve
 
 LATTICE_SCENE = """
@@ -30,7 +30,7 @@ ux = 0.0
 
 def test_scene_matches_the_python_api(tmp_path):
     (tmp_path / "s.toml").write_text(LATTICE_SCENE)
-    scene = Scene.from_toml(tmp_path / "s.toml")
+    scene = load_scene(tmp_path / "s.toml")
     sol = scene.solve()
     packing = jd.triangular_packing(6, 4, 0.01)
     topo = jd.detect_contacts(packing, [jd.platen(packing, "bottom")])
@@ -54,7 +54,7 @@ def test_cli_solve_writes_csv_outputs(tmp_path, capsys):
     contacts = np.genfromtxt(tmp_path / "out" / "contacts.csv", delimiter=",", names=True)
     assert disks.dtype.names == ("id", "x", "y", "r", "ux", "uy", "phi")
     assert contacts.dtype.names == ("i", "j", "N", "Q")
-    sol = Scene.from_toml(tmp_path / "s.toml").solve()
+    sol = load_scene(tmp_path / "s.toml").solve()
     assert np.allclose(disks["uy"], np.asarray(sol.displacement)[:24, 1], rtol=1e-15, atol=0)
     assert np.allclose(contacts["N"], np.asarray(sol.contact_force)[:, 0], rtol=1e-15, atol=1e-12)
     png = (tmp_path / "out" / "force_chains.png").read_bytes()
@@ -79,7 +79,7 @@ def test_demo_runs_on_shipped_data(tmp_path, capsys):
 def test_later_entries_only_change_what_they_name(tmp_path):
     text = LATTICE_SCENE + '[[disks]]\nnear = "left"\nforce = [1.0, 0.0]\n[[walls]]\nside = "top"\nuy = "free"\n'
     (tmp_path / "s.toml").write_text(text)
-    scene = Scene.from_toml(tmp_path / "s.toml")
+    scene = load_scene(tmp_path / "s.toml")
     free = np.asarray(scene.system.free).reshape(-1, 3)
     left = np.isclose(scene.packing.x[:, 0], scene.packing.x[:, 0].min())
     assert not free[: scene.packing.n][left, 0].any()  # still held by the first entry
@@ -90,7 +90,7 @@ def test_later_entries_only_change_what_they_name(tmp_path):
 def test_gravity_and_eigenforce_tables(tmp_path):
     text = LATTICE_SCENE + '[gravity]\ndensity = 2500.0\n[eigenforces]\nlambda_n = -3.0\n'
     (tmp_path / "g.toml").write_text(text)
-    scene = Scene.from_toml(tmp_path / "g.toml")
+    scene = load_scene(tmp_path / "g.toml")
     assert scene.params.body_force is not None and scene.params.eigen is not None
     sol = scene.solve()
     weight = 2500.0 * 9.81 * np.pi * 0.01**2 * 24
@@ -109,7 +109,7 @@ def test_gravity_and_eigenforce_tables(tmp_path):
 def test_bad_scenes_are_named(tmp_path, text, message):
     (tmp_path / "bad.toml").write_text(text)
     with pytest.raises(SceneError, match=message):
-        Scene.from_toml(tmp_path / "bad.toml")
+        load_scene(tmp_path / "bad.toml")
 
 
 def test_cli_reports_errors_without_traceback(tmp_path, capsys):

@@ -5,7 +5,7 @@ import jax
 import numpy as np
 from jax.extend.core import jaxprs_in_params
 
-from jaxdem.scene import Scene
+from jaxdem.scene import load_scene
 from jaxdem.solve import solve_static
 from test_scene_cli import LATTICE_SCENE
 
@@ -18,7 +18,7 @@ def _scene(tmp_path, extra="", springs=""):
     if springs:  # a 2-DOF scene takes no moments
         text = text.replace("moment = 0.5\n", "")
     (tmp_path / "scene.toml").write_text(text)
-    return Scene.from_toml(tmp_path / "scene.toml")
+    return load_scene(tmp_path / "scene.toml")
 
 
 def _eqns(jaxpr):

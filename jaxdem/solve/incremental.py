@@ -357,7 +357,8 @@ def _secant(model, tol, max_iter, omega, u0, state, law, f):
 
 def run_increments(model: ContactModel, law: BondParams, path: LoadPath, solver: str = "newton",
                    tol: float = 1e-10, max_iter: int = 50, omega: float = 1.0,
-                   state: ContactState | None = None, stop_after_drop: float | None = None) -> IncrementalResult:
+                   state: ContactState | None = None, stop_after_drop: float | None = None,
+                   u_start=None, peak_start=0.0, direction=None) -> IncrementalResult:
     """Run ``path`` on ``model`` with the contact ``law`` (module docstring).
 
     **Arguments:**
@@ -371,6 +372,12 @@ def run_increments(model: ContactModel, law: BondParams, path: LoadPath, solver:
       (Newton; the secant iteration gets ten times as many); `omega`: secant
       over-relaxation.
     - `state`: initial history in user units (default: intact, no slip).
+    - `u_start`: the DOFs ``U`` (user units, shape of ``U``) to start from (default 0);
+      with `state` and `peak_start` it continues an earlier run, so a long path can run
+      in chunks (:mod:`jaxdem.solve.chunked`).
+    - `peak_start`: the largest support load so far, for `stop_after_drop`;
+      `direction`: the prescribed motion it follows, flat over the DOFs (default: from
+      the path, as below; a chunk passes the whole path's).
     - `stop_after_drop`: stop once the supports' load has fallen by this fraction below
       its largest value so far (past the peak of a displacement-controlled test, where
       the rest of the path is not needed). The load is the reaction along the direction
@@ -424,12 +431,13 @@ def run_increments(model: ContactModel, law: BondParams, path: LoadPath, solver:
         return (u_out, st_out, ok & (load >= (1.0 - stop_after_drop) * peak), peak), out
 
     # the support load that stop_after_drop follows: along the prescribed motion
-    direction = jnp.where(model.free, 0.0, (path.prescribed[-1] - path.prescribed[0]).reshape(-1))
+    direction = jnp.where(model.free, 0.0, (path.prescribed[-1] - path.prescribed[0]).reshape(-1)
+                          if direction is None else jnp.asarray(direction).reshape(-1))
     moving = jnp.linalg.norm(direction) > 0
     direction = direction / jnp.where(moving, jnp.linalg.norm(direction), 1.0)
-    u_start = jnp.zeros(model.n_dof)
+    u_start = jnp.zeros(model.n_dof) if u_start is None else jnp.asarray(u_start).reshape(-1) / model.dof_unit
     (_, final, _, _), (U, F, reaction, intact, ok, it, res) = jax.lax.scan(
-        step, (u_start, state, jnp.array(True), jnp.zeros((), u_start.dtype)), (path.load, path.prescribed))
+        step, (u_start, state, jnp.array(True), jnp.asarray(peak_start, u_start.dtype)), (path.load, path.prescribed))
     final = ContactState(final.kappa, final.slip * model.length_unit)
     return IncrementalResult(U, F, reaction, intact, final, ok, it, res)
 

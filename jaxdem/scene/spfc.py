@@ -1,4 +1,4 @@
-"""SPFC scenes: one TOML file describing packing, springs, supports and loads.
+"""SPFC scenes (``model = "spfc"``, the default): one TOML file describing packing, springs, supports and loads.
 
 A scene decides what is compiled: without ``[gravity]`` no body-force term is
 traced, without ``[eigenforces]`` no eigenforce term, with ``rotations = false``
@@ -14,6 +14,8 @@ the user's consistent units) is documented in the README; in short::
     [solver]       method = "auto" | "direct" | "cg"
     [[walls]]      name, side | (point, normal), ux, uy, phi, force, moment
     [[disks]]      ids | near = side (within = radii), ux, uy, phi, force, moment
+    [law], [increments]   contact law and load path of an incremental run (:mod:`.law`);
+                   disk-wall contacts get no tensile strength or cohesion
 
 A DOF given a number is prescribed to that value; ``"free"`` frees it. DOFs that
 no entry names stay as they start: disks free, walls prescribed to 0. Disk ids
@@ -22,21 +24,24 @@ refer to the packing as loaded (after ``remove_floating``, if asked for).
 
 from __future__ import annotations
 
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from .errors import SceneError
-from .geometry import (
+from ..contact.bond import BondParams
+from ..errors import SceneError
+from ..geometry import (
     ContactTopology, Packing, Wall, detect_contacts, platen, random_packing, read_csv, read_yade,
     remove_floating, triangular_packing,
 )
-from .models.spfc import SPFCParams, SPFCSystem, spfc_params, spfc_system
+from ..models.spfc import SPFCParams, SPFCSystem, spfc_params, spfc_system
+from .law import Increments, proportional_path, read_increments, read_law
+from .schema import apply_dofs, check_keys, number, pair, read_toml
 
 _KEYS = {
-    "": {"title", "packing", "springs", "gravity", "eigenforces", "solver", "walls", "disks"},
+    "": {"title", "model", "packing", "springs", "gravity", "eigenforces", "solver", "walls", "disks", "law",
+         "increments"},
     "packing": {"csv", "yade", "lattice", "random", "contact_tol", "overlap_tol", "scale",
                 "remove_floating", "min_contacts"},
     "lattice": {"nx", "ny", "radius"},
@@ -52,24 +57,11 @@ _DOF_NAMES = ("ux", "uy", "phi")
 
 
 def _check_keys(table: dict, kind: str, where: str) -> None:
-    unknown = set(table) - _KEYS[kind]
-    if unknown:
-        raise SceneError(f"unknown key(s) {sorted(unknown)} in {where}; allowed: {sorted(_KEYS[kind])}")
-
-
-def _number(table, key, where, default=None, positive=False):
-    value = table.get(key, default)
-    if value is None:
-        raise SceneError(f"{where} needs '{key}'")
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise SceneError(f"{where}.{key} must be a number, got {value!r}")
-    if positive and not value > 0:
-        raise SceneError(f"{where}.{key} must be positive, got {value!r}")
-    return float(value)
+    check_keys(table, _KEYS[kind], where)
 
 
 @dataclass(frozen=True)
-class Scene:
+class SPFCScene:
     """A loaded SPFC scene: packing, walls, topology, compiled-ready system and parameters."""
 
     title: str
@@ -79,19 +71,22 @@ class Scene:
     system: SPFCSystem
     params: SPFCParams
     method: str = "auto"
+    law: BondParams | None = None
+    increments: Increments | None = None
+    model = "spfc"
+
+    @property
+    def incremental(self) -> bool:
+        """Whether the scene has a contact law (an incremental run) or is one linear solve."""
+        return self.law is not None
 
     @classmethod
-    def from_toml(cls, path: str | Path) -> "Scene":
+    def from_toml(cls, path: str | Path) -> "SPFCScene":
         """Read and validate a scene file (relative data paths are taken from its folder)."""
-        path = Path(path)
-        try:
-            data = tomllib.loads(path.read_text())
-        except (OSError, tomllib.TOMLDecodeError) as err:
-            raise SceneError(f"cannot read scene {path}: {err}") from None
-        return cls.from_dict(data, base=path.parent)
+        return cls.from_dict(read_toml(path), base=Path(path).parent)
 
     @classmethod
-    def from_dict(cls, data: dict, base: Path = Path(".")) -> "Scene":
+    def from_dict(cls, data: dict, base: Path = Path(".")) -> "SPFCScene":
         """Build a scene from the parsed TOML mapping (see module docstring)."""
         _check_keys(data, "", "the scene")
         for part in ("packing", "springs"):
@@ -107,8 +102,8 @@ class Scene:
 
         wall_specs = data.get("walls", [])
         walls = tuple(_make_wall(w, packing, n) for n, w in enumerate(wall_specs))
-        contact_tol = _number(pk, "contact_tol", "[packing]", 1e-6)
-        overlap_tol = _number(pk, "overlap_tol", "[packing]", 1e-6)
+        contact_tol = number(pk, "contact_tol", "[packing]", 1e-6)
+        overlap_tol = number(pk, "overlap_tol", "[packing]", 1e-6)
         if pk.get("remove_floating", False):
             packing = remove_floating(packing, contact_tol, int(pk.get("min_contacts", 2)), walls)
         topology = detect_contacts(packing, walls, contact_tol=contact_tol, overlap_tol=overlap_tol)
@@ -126,38 +121,56 @@ class Scene:
             _apply_bc(d, _select_disks(d, packing, where), fixed, prescribed, load, dpb, where)
         system = spfc_system(topology, rotations=rotations, fixed=fixed)
 
-        kn = _number(sp, "kn", "[springs]")
-        kt = _number(sp, "kt", "[springs]")
+        kn = number(sp, "kn", "[springs]")
+        kt = number(sp, "kt", "[springs]")
         wall = topology.is_wall_contact
-        kn_c = np.where(wall, _number(sp, "wall_kn", "[springs]", kn), kn)
-        kt_c = np.where(wall, _number(sp, "wall_kt", "[springs]", kt), kt)
+        kn_c = np.where(wall, number(sp, "wall_kn", "[springs]", kn), kn)
+        kt_c = np.where(wall, number(sp, "wall_kt", "[springs]", kt), kt)
 
         body_force = None
         if "gravity" in data:
             g = data["gravity"]
             _check_keys(g, "gravity", "[gravity]")
-            vec = np.asarray(g.get("g", [0.0, -9.81]), dtype=float)
-            if vec.shape != (2,):
-                raise SceneError("[gravity].g must be a pair [gx, gy]")
-            body_force = _number(g, "density", "[gravity]", positive=True) * _number(
+            vec = np.asarray(pair(g, "g", "[gravity]", (0.0, -9.81)))
+            body_force = number(g, "density", "[gravity]", positive=True) * number(
                 g, "thickness", "[gravity]", 1.0, positive=True) * vec
         eigen = None
         if "eigenforces" in data:
             e = data["eigenforces"]
             _check_keys(e, "eigenforces", "[eigenforces]")
-            eigen = np.array([_number(e, "lambda_n", "[eigenforces]", 0.0), _number(e, "lambda_t", "[eigenforces]", 0.0)])
+            eigen = np.array([number(e, "lambda_n", "[eigenforces]", 0.0), number(e, "lambda_t", "[eigenforces]", 0.0)])
         params = spfc_params(system, kn_c, kt_c, load=load, prescribed=prescribed, eigen=eigen,
                              body_force=body_force)
         solver = data.get("solver", {})
         _check_keys(solver, "solver", "[solver]")
+        law = read_law(data, topology.n_contacts, kn_c, kt_c, wall=wall)
+        increments = None if law is None else read_increments(data, float(law.width))
         return cls(str(data.get("title", "SPFC scene")), packing, walls, topology, system, params,
-                   str(solver.get("method", "auto")))
+                   str(solver.get("method", "auto")), law, increments)
+
+    def check(self) -> None:
+        """Name bad stiffnesses and unheld bodies (before an incremental run)."""
+        from ..models.checks import check_params, check_supports
+
+        check_params(self.system, self.params)
+        check_supports(self.system, self.params)
 
     def solve(self):
-        """Checked static solve (:func:`jaxdem.solve.solve`)."""
-        from .solve import solve
+        """Checked static solve of a linear scene (:func:`jaxdem.solve.solve`)."""
+        from ..solve import solve
 
         return solve(self.system, self.params, self.method)
+
+    def path(self):
+        """The proportional :class:`~jaxdem.solve.incremental.LoadPath` of an incremental scene."""
+        return proportional_path(self.params.load, self.params.prescribed, self.increments.steps)
+
+    def run(self, path, state=None, u_start=None, peak_start=0.0, direction=None):
+        """Run ``path`` (or a chunk of it) with the scene's law: :func:`~jaxdem.solve.incremental.run_spfc`."""
+        from ..solve.incremental import run_spfc
+
+        return run_spfc(self.system, self.law, path, self.params.eigen, self.params.body_force, state=state,
+                        u_start=u_start, peak_start=peak_start, direction=direction, **self.increments.options())
 
 
 def _load_packing(pk: dict, base: Path) -> Packing:
@@ -172,19 +185,19 @@ def _load_packing(pk: dict, base: Path) -> Packing:
     elif src == "lattice":
         lat = pk["lattice"]
         _check_keys(lat, "lattice", "[packing.lattice]")
-        packing = triangular_packing(int(lat["nx"]), int(lat["ny"]), _number(lat, "radius", "[packing.lattice]", 1.0, True))
+        packing = triangular_packing(int(lat["nx"]), int(lat["ny"]), number(lat, "radius", "[packing.lattice]", 1.0, True))
     else:
         rnd = pk["random"]
         _check_keys(rnd, "random", "[packing.random]")
         packing = random_packing(
-            int(_number(rnd, "n", "[packing.random]", positive=True)),
-            fraction=_number(rnd, "fraction", "[packing.random]", 0.80, True),
-            aspect=_number(rnd, "aspect", "[packing.random]", 1.0, True),
-            dispersity=_number(rnd, "dispersity", "[packing.random]", 0.3),
+            int(number(rnd, "n", "[packing.random]", positive=True)),
+            fraction=number(rnd, "fraction", "[packing.random]", 0.80, True),
+            aspect=number(rnd, "aspect", "[packing.random]", 1.0, True),
+            dispersity=number(rnd, "dispersity", "[packing.random]", 0.3),
             distribution=str(rnd.get("distribution", "uniform")),
             seed=int(rnd.get("seed", 0)),
         )
-    scale = _number(pk, "scale", "[packing]", 1.0, positive=True)
+    scale = number(pk, "scale", "[packing]", 1.0, positive=True)
     return packing if scale == 1.0 else packing.scaled(scale)
 
 
@@ -207,7 +220,7 @@ def _select_disks(spec: dict, packing: Packing, where: str) -> list[int]:
         if ids.size and (ids.min() < 0 or ids.max() >= packing.n):
             raise SceneError(f"{where}: disk ids must lie in [0, {packing.n - 1}]")
         return ids.tolist()
-    within = _number(spec, "within", where, 0.5, positive=True) * float(np.mean(packing.r))
+    within = number(spec, "within", where, 0.5, positive=True) * float(np.mean(packing.r))
     xmin, ymin, xmax, ymax = packing.bounds()
     lo, hi = packing.x - packing.r[:, None], packing.x + packing.r[:, None]
     gap = {"bottom": lo[:, 1] - ymin, "top": ymax - hi[:, 1], "left": lo[:, 0] - xmin, "right": xmax - hi[:, 0]}
@@ -218,24 +231,11 @@ def _select_disks(spec: dict, packing: Packing, where: str) -> list[int]:
 
 def _apply_bc(spec, bodies, fixed, prescribed, load, dpb, where):
     """Apply the DOF keys that ``spec`` names (others keep their state) and add its loads."""
-    for k, name in enumerate(_DOF_NAMES[:dpb]):
-        if name not in spec:
-            continue
-        value = spec[name]
-        if value == "free":
-            fixed[bodies, k] = False
-            continue
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise SceneError(f"{where}.{name} must be a number or \"free\", got {value!r}")
-        fixed[bodies, k] = True
-        prescribed[bodies, k] = float(value)
+    apply_dofs(spec, _DOF_NAMES[:dpb], bodies, fixed, prescribed, where)
     if "phi" in spec and dpb == 2:
         raise SceneError(f"{where} prescribes 'phi' but [springs].rotations is false")
-    force = np.asarray(spec.get("force", [0.0, 0.0]), dtype=float)
-    if force.shape != (2,):
-        raise SceneError(f"{where}.force must be a pair [Fx, Fy]")
-    load[bodies, :2] += force
+    load[bodies, :2] += pair(spec, "force", where)
     if "moment" in spec:
         if dpb == 2:
             raise SceneError(f"{where} applies a moment but [springs].rotations is false")
-        load[bodies, 2] += _number(spec, "moment", where)
+        load[bodies, 2] += number(spec, "moment", where)

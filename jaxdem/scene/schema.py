@@ -1,0 +1,92 @@
+"""Validation helpers shared by the scene readers: allowed keys, numbers, DOF values.
+
+Every check raises :class:`~jaxdem.errors.SceneError` naming the table and key.
+"""
+
+from __future__ import annotations
+
+import tomllib
+from pathlib import Path
+
+from ..errors import SceneError
+
+
+def read_toml(path: str | Path) -> dict:
+    """The parsed TOML mapping of a scene file, or a :class:`SceneError` naming the file."""
+    path = Path(path)
+    try:
+        return tomllib.loads(path.read_text())
+    except (OSError, tomllib.TOMLDecodeError) as err:
+        raise SceneError(f"cannot read scene {path}: {err}") from None
+
+
+def check_keys(table, allowed: set, where: str) -> None:
+    """``table`` must be a TOML table whose keys all lie in ``allowed``."""
+    if not isinstance(table, dict):
+        raise SceneError(f"{where} must be a table, got {table!r}")
+    unknown = set(table) - allowed
+    if unknown:
+        raise SceneError(f"unknown key(s) {sorted(unknown)} in {where}; allowed: {sorted(allowed)}")
+
+
+def number(table, key, where, default=None, positive=False, non_negative=False) -> float:
+    """``table[key]`` (or ``default``) as a float; a missing value without default, a
+    non-number, or a value of the wrong sign is a :class:`SceneError`."""
+    value = table.get(key, default)
+    if value is None:
+        raise SceneError(f"{where} needs '{key}'")
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise SceneError(f"{where}.{key} must be a number, got {value!r}")
+    if positive and not value > 0:
+        raise SceneError(f"{where}.{key} must be positive, got {value!r}")
+    if non_negative and not value >= 0:
+        raise SceneError(f"{where}.{key} must be non-negative, got {value!r}")
+    return float(value)
+
+
+def integer(table, key, where, default=None, minimum=1) -> int:
+    """``table[key]`` (or ``default``) as an int of at least ``minimum``."""
+    value = table.get(key, default)
+    if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
+        raise SceneError(f"{where}.{key} must be an integer >= {minimum}, got {value!r}")
+    return value
+
+
+def choice(table, key, where, options, default):
+    """``table[key]`` (or ``default``), which must be one of ``options``."""
+    value = table.get(key, default)
+    if value not in options:
+        raise SceneError(f"{where}.{key} must be one of {list(options)}, got {value!r}")
+    return value
+
+
+def flag(table, key, where, default: bool) -> bool:
+    value = table.get(key, default)
+    if not isinstance(value, bool):
+        raise SceneError(f"{where}.{key} must be true or false, got {value!r}")
+    return value
+
+
+def pair(table, key, where, default=(0.0, 0.0)):
+    """``table[key]`` as a pair of numbers ``[x, y]``."""
+    value = table.get(key, list(default))
+    if (not isinstance(value, list) or len(value) != 2
+            or any(isinstance(v, bool) or not isinstance(v, (int, float)) for v in value)):
+        raise SceneError(f"{where}.{key} must be a pair of numbers [x, y], got {value!r}")
+    return [float(v) for v in value]
+
+
+def apply_dofs(spec, names, rows, fixed, prescribed, where) -> None:
+    """Set the DOFs named in ``spec`` (``names[k]`` is column ``k``) on ``rows``: a number
+    prescribes that value, ``"free"`` frees the DOF; DOFs not named keep their state."""
+    for k, name in enumerate(names):
+        if name not in spec:
+            continue
+        value = spec[name]
+        if value == "free":
+            fixed[rows, k] = False
+            continue
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise SceneError(f"{where}.{name} must be a number or \"free\", got {value!r}")
+        fixed[rows, k] = True
+        prescribed[rows, k] = float(value)
