@@ -72,3 +72,67 @@ def test_rotations_off_compile_two_dofs_per_body(tmp_path):
     solves = [e for e in _eqns(jaxpr) if e.primitive.name == "custom_linear_solve"]
     assert len(solves) == 1 and {v.aval.shape for v in solves[0].outvars} == {(2 * scene.system.n_bodies,)}
     assert np.asarray(scene.solve().displacement).shape == (scene.system.n_bodies, 2)
+
+
+# --- scenes with contact laws and FHEM scenes (jaxdem run) ---------------------------------
+
+from test_scene_runs import FHEM_PLATE, SPFC_LAW  # noqa: E402
+
+from jaxdem.scene import load_scene  # noqa: E402
+from jaxdem.solve.fhem_static import solve_fhem_static  # noqa: E402
+
+
+def _load(tmp_path, text):
+    (tmp_path / "scene.toml").write_text(text)
+    return load_scene(tmp_path / "scene.toml")
+
+
+def _run_jaxpr(scene):
+    path = scene.path()
+    closed = jax.make_jaxpr(lambda law: scene.run(path).U)(scene.law)
+    return closed.jaxpr, _primitives(closed.jaxpr)
+
+
+def test_a_law_scene_compiles_the_increments_and_newton_loop_that_an_elastic_one_does_not(tmp_path):
+    """The [law] brings a scan over increments and Newton's while loop; the elastic scene of
+    the same packing and supports has neither (one linear solve, tested above)."""
+    law_scene = _load(tmp_path, SPFC_LAW)
+    _, prims = _run_jaxpr(law_scene)
+    assert prims["scan"] >= 1 and prims["while"] >= 1
+    head, _ = SPFC_LAW.split("[law]")
+    elastic = _load(tmp_path, head)
+    assert not elastic.incremental
+    _, linear = _traced(elastic)
+    assert not {"while", "scan", "cond"} & set(linear)
+
+
+def test_optional_law_terms_are_traced_only_when_given(tmp_path):
+    """Eq. (21)'s power law and eq. (20)'s elliptic cap enter the compiled run only when the
+    [law] names ``exponent`` / ``k0``: without them no ``pow`` and fewer operations."""
+    sizes = {}
+    for name, extra in (("plain", ""), ("eq21", "exponent = 0.5\ndelta_ref = 1.0e-5\n"), ("eq20", "k0 = 5.0e3\n")):
+        jaxpr, prims = _run_jaxpr(_load(tmp_path, SPFC_LAW.replace("width = 0.05\n", "width = 0.05\n" + extra)))
+        sizes[name] = sum(prims.values())
+        if name == "plain":
+            assert "pow" not in prims
+        if name == "eq21":
+            assert "pow" in prims
+    assert sizes["plain"] < min(sizes["eq21"], sizes["eq20"])
+
+
+def test_fhem_scene_prunes_gravity_and_is_one_linear_solve(tmp_path):
+    """A linear FHEM scene: no loops, one linear solve; without [gravity] the body force is
+    not an input; with [eigenstrain] the Eshelby forces appear."""
+    def traced(text):
+        scene = _load(tmp_path, text)
+        closed = jax.make_jaxpr(lambda p: solve_fhem_static(scene.system, p, "cholesky").displacement)(scene.params)
+        return scene, closed.jaxpr, _primitives(closed.jaxpr)
+
+    plate, jaxpr, prims = traced(FHEM_PLATE)
+    assert not {"while", "scan", "cond"} & set(prims) and prims["custom_linear_solve"] == 1
+    weightless = FHEM_PLATE.replace("[gravity]\ndensity = 2500.0\n", "")
+    bare, bare_jaxpr, bare_prims = traced(weightless)
+    assert plate.params.body_force is not None and bare.params.body_force is None
+    assert len(bare_jaxpr.invars) == len(jaxpr.invars) - 1 and len(bare_jaxpr.eqns) < len(jaxpr.eqns)
+    swollen, sw_jaxpr, _ = traced(weightless + "[eigenstrain]\nexx = 1.0e-4\n")
+    assert swollen.params.eigenstrain is not None and len(sw_jaxpr.invars) == len(bare_jaxpr.invars) + 1
