@@ -47,6 +47,7 @@ import numpy as np
 from jaxtyping import Array, Bool, Float, Int
 
 from ..contact.bond import BondParams, ContactState, bond_law, intact_fraction
+from ..errors import InvalidParameterError
 from .linear import linear_solve
 from .sparse import SparsePattern
 from .static import constrained_solve, reduce_to_free
@@ -94,7 +95,7 @@ def spfc_contact_model(system, law: BondParams, eigen=None, body_force=None):
     Optional constant eigenforces ``eigen`` ``(nc, 2)`` (eq. 10-11, inside the law) and
     ``body_force`` (weight per area, as in SPFC) act in every increment."""
     if system.dtype != jnp.float64:
-        raise ValueError("incremental runs are float64 only (the KLU backend)")
+        raise InvalidParameterError("incremental runs are float64 only (the KLU backend)")
     k_ref = jnp.sum(law.kn * system.mask) / jnp.maximum(jnp.sum(system.mask), 1.0)
     per_body = k_ref * system.length * jnp.array([1.0, 1.0, system.length][: system.dpb])
     force_unit = jnp.tile(per_body, system.n_bodies)
@@ -120,7 +121,7 @@ def fhem_contact_model(system, params, law: BondParams):
     ``residual`` is taken relative to the cells' stiffness ``E / a`` rather than to the
     penalty ``k_n``, which would leave a cut interface far too stiff."""
     if system.dtype != "float64":
-        raise ValueError("incremental runs are float64 only (the KLU backend)")
+        raise InvalidParameterError("incremental runs are float64 only (the KLU backend)")
     values = system.pattern.assemble(*system.cell_blocks(params), jnp.zeros((system.spring_dofs.shape[0], 4, 4)))
     eye = jnp.eye(2)
     b = jnp.einsum("crk,kl->crl", system.spring_frame, jnp.concatenate([-eye, eye], axis=1))

@@ -63,15 +63,17 @@ def linear_solve(
 
     **Returns:** ``x``, shape ``(n,)``.
     """
+    from ..errors import InvalidParameterError
+
     if method not in METHODS:
-        raise ValueError(f"unknown linear solver {method!r}; use one of {METHODS}")
+        raise InvalidParameterError(f"unknown linear solver {method!r}; use one of {METHODS}")
     if method == "auto":
         method = default_method(symmetric)
     if method != "direct" and not symmetric:
-        raise ValueError(f"linear solver {method!r} needs a symmetric matrix; use 'direct'")
+        raise InvalidParameterError(f"linear solver {method!r} needs a symmetric matrix; use 'direct'")
     if method == "direct":
         if values.dtype != jnp.float64:
-            raise ValueError("the KLU backend ('direct') is float64 only; use 'cholesky' or 'cg' in float32")
+            raise InvalidParameterError("the KLU backend ('direct') is float64 only; use 'cholesky' or 'cg' in float32")
         rows, cols = (pattern.cols, pattern.rows) if transpose else (pattern.rows, pattern.cols)
         return klujax.solve(rows, cols, values, rhs)
     if method == "cholesky":
