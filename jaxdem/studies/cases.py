@@ -21,7 +21,7 @@ import numpy as np
 
 from ..geometry import detect_contacts, triangular_packing
 from ..geometry.honeycomb import honeycomb_rectangle
-from ..models.fhem import fhem_params, fhem_system, traction_loads
+from ..models.fhem import edge_nodes, fhem_params, fhem_system, traction_loads
 from ..models.spfc import spfc_params, spfc_system
 
 STRAIN = np.array([[1e-3, 2e-4], [2e-4, -4e-4]])  # eps of the affine block (symmetric)
@@ -57,16 +57,18 @@ def _faces(mesh):
 
 
 def tension_block(element: str = "vem", n: int = 8, E: float = 1.0, nu: float = 0.25, alpha=None,
-                  a: float = 1.0, stress: float = 1e-3, dtype: str = "float64"):
-    """``(system, params, errors)`` of the FHEM block in tension (module docstring);
-    ``errors(U)`` returns the relative errors of ``E'`` and ``nu'``."""
+                  a: float = 1.0, stress: float = 1e-3, dtype: str = "float64", per_edge: int = 1):
+    """``(system, params, errors)`` of the ``n x n`` FHEM block in tension (module
+    docstring), ``per_edge`` boundary elements per cell edge; ``errors(U)`` returns the
+    relative errors of ``E'`` and ``nu'`` (of ``-eps_y / eps_x`` itself for ``nu = 0``)."""
     mesh = honeycomb_rectangle(n, n, a)
-    side = _faces(mesh)
-    fixed = np.zeros((mesh.edge_cell.size, 2), bool)
+    edges = _faces(mesh)
+    side = {f: edge_nodes(e, per_edge) for f, e in edges.items()}
+    fixed = np.zeros((mesh.edge_cell.size * per_edge, 2), bool)
     fixed[side["left"], 0] = True
-    fixed[side["left"][np.argmin(mesh.edge_mid[side["left"], 1])], 1] = True
-    system = fhem_system(mesh, element, fixed=fixed, dtype=dtype)
-    load = traction_loads(system, side["right"], [stress * E, 0.0])
+    fixed[edge_nodes(edges["left"][[np.argmin(mesh.edge_mid[edges["left"], 1])]], per_edge)[0], 1] = True
+    system = fhem_system(mesh, element, fixed=fixed, n=per_edge, dtype=dtype)
+    load = traction_loads(system, edges["right"], [stress * E, 0.0])
     params = fhem_params(system, E, nu, alpha=alpha, load=load)
 
     def errors(U):
