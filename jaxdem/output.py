@@ -108,11 +108,17 @@ def _fhem_rows(scene):
 def _incremental_rows(results):
     ok = np.asarray(results["converged"])
     bad = np.flatnonzero(~ok)
+    if not bad.size:
+        end = "all increments converged"
+    elif int(np.asarray(results["iterations"])[bad[0]]) == 0:  # not attempted: the stop rule fired
+        end = f"stopped after increment {int(bad[0])} (the load dropped past its peak)"
+    else:
+        end = f"equilibrium lost at increment {int(bad[0]) + 1}"
     load = np.asarray(results["curve_load"])
     broken = (np.asarray(results["intact"]) < 0.5).sum(axis=1)
     k = int(np.argmax(np.where(ok, np.abs(load), -np.inf))) if ok.any() else 0
     return [("increments", f"{ok.size} ({int(ok.sum())} converged)"),
-            ("first failed increment", f"{int(bad[0]) + 1}" if bad.size else "none"),
+            ("end of the run", end),
             ("peak load (increment)", f"{load[k]:.6e} ({k + 1})"),
             ("broken bonds at the end", f"{int(broken[-1])}"),
             ("iterations (total / max per increment)",

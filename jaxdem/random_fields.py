@@ -25,7 +25,6 @@ from __future__ import annotations
 import equinox as eqx
 import jax
 import jax.numpy as jnp
-import numpy as np
 from jax.scipy.special import gammaln, log_ndtr, ndtr
 from jaxtyping import Array, Float
 

@@ -13,7 +13,8 @@ from jaxdem.elements.vem_hexagon import _centroid
 from jaxdem.errors import FloatingBodyError, InvalidGeometryError, InvalidParameterError, RigidBodyModeError
 from jaxdem.geometry.honeycomb import honeycomb_mesh, honeycomb_rectangle
 from jaxdem.models.fhem import fhem_params, fhem_system, traction_loads
-from jaxdem.solve.fhem_static import solve_fhem, solve_fhem_static
+from jaxdem.solve.fhem_static import solve_fhem
+from helpers import cell_stress, fhem_solve
 
 
 def _faces(mesh):
@@ -116,7 +117,7 @@ def _column(element, rows, E=2.0, nu=0.25, rho_g=1e-3):
     system = fhem_system(mesh, element, fixed=fixed)
     params = fhem_params(system, E, nu, body_force=[0.0, -rho_g])
     sol = solve_fhem(system, params)
-    stress = np.asarray(system.cell_stress(params, sol.displacement))
+    stress = np.asarray(cell_stress(system, params, sol.displacement))
     centroid = np.array([_centroid(c) * mesh.a + x for c, x in zip(mesh.cells, mesh.centres)])
     exact = -rho_g * (mesh.height - centroid[:, 1])
     M = E * (1 - nu) / ((1 + nu) * (1 - 2 * nu))
@@ -156,7 +157,7 @@ def test_eshelby_forces_of_a_uniform_eigenstrain_strain_the_vem_body_freely():
     d -= A @ np.linalg.lstsq(A, d, rcond=None)[0]
     # measured: displacement error 3.8e-9 of the field, stresses 2e-11, springs unstretched
     assert np.abs(d).max() < 1e-7 * 2e-3 * mesh.width
-    assert np.abs(np.asarray(system.cell_stress(params, sol.displacement))).max() < 1e-9
+    assert np.abs(np.asarray(cell_stress(system, params, sol.displacement))).max() < 1e-9
     assert np.abs(np.asarray(sol.interface_traction)).max() < 1e-9
 
 
@@ -169,7 +170,7 @@ def test_confined_swelling_stress():
     fixed[side["bottom"][0], 1] = True
     system = fhem_system(mesh, "vem", fixed=fixed)
     params = fhem_params(system, E, nu, eigenstrain=np.tile([e, e, 0.0], (mesh.n_cells, 1)))
-    stress = np.asarray(system.cell_stress(params, solve_fhem(system, params).displacement))
+    stress = np.asarray(cell_stress(system, params, solve_fhem(system, params).displacement))
     mu, lam = E / (2 * (1 + nu)), E * nu / ((1 + nu) * (1 - 2 * nu))
     eps_y = 2 * (lam + mu) * e / (lam + 2 * mu)  # sigma_yy = 0, eps_xx = 0
     sxx = lam * (eps_y - 2 * e) - 2 * mu * e
@@ -246,4 +247,4 @@ def test_gravity_and_eigenstrain_are_absent_from_the_graph_when_not_given():
     loaded = fhem_params(system, 1.0, 0.25, body_force=[0.0, -1.0], eigenstrain=np.ones((mesh.n_cells, 3)))
     count = [len(jax.make_jaxpr(system.nodal_loads)(p).jaxpr.eqns) for p in (plain, loaded)]
     assert count[0] <= 3 < count[1]
-    assert solve_fhem_static(system, plain).displacement.shape == (mesh.edge_cell.size, 2)
+    assert fhem_solve(system, plain).displacement.shape == (mesh.edge_cell.size, 2)

@@ -9,10 +9,16 @@ from jaxdem.studies.cases import affine_block, bonded_chain
 from jaxdem.studies.stability import Cell, evaluate
 
 
-def test_report_small_has_no_failed_cell_and_its_plots(tmp_path, capsys):
+def test_report_small_has_no_failed_cell_and_its_plots(tmp_path, capsys, monkeypatch):
     """Every cell of the small stability matrix is within its tolerance or a named error
     (zero silent NaN/inf, zero crashes), with the expected rejections; the error-vs-time
-    tables have the measured orders; ``jaxdem plot`` redraws the Pareto plots."""
+    tables (here at two sizes each, to save time) have the measured orders; ``jaxdem
+    plot`` redraws the Pareto plots."""
+    from jaxdem.studies import error_time
+
+    monkeypatch.setitem(error_time.SIZES, "small", {
+        "fhem_elements": dict(rows=(4, 16)), "spfc_solvers": dict(sizes=(10, 40)),
+        "smoothing_widths": dict(widths=(0.0, 0.1), steps=(25, 50))})
     assert main(["report", "--out", str(tmp_path)]) == 0
     report = json.loads((tmp_path / "report.json").read_text())
     cells = [Cell(**c) for c in report["stability"]]

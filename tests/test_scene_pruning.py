@@ -78,7 +78,6 @@ def test_rotations_off_compile_two_dofs_per_body(tmp_path):
 
 from test_scene_runs import FHEM_PLATE, SPFC_LAW  # noqa: E402
 
-from jaxdem.scene import load_scene  # noqa: E402
 from jaxdem.solve.fhem_static import solve_fhem_static  # noqa: E402
 
 

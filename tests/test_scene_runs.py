@@ -147,8 +147,9 @@ def test_spfc_law_scene_is_the_python_api_and_its_chunks_resume(tmp_path):
     np.testing.assert_allclose(chunked.U[:5], np.asarray(ref.U)[:5], rtol=0, atol=1e-12 * 4e-5)
     np.testing.assert_array_equal(chunked.intact[:5] < 0.5, np.asarray(ref.intact)[:5] < 0.5)
     assert (chunked.intact[5] < 0.5).sum() == (np.asarray(ref.intact)[5] < 0.5).sum()
-    other, resumed = run_in_chunks(scene.run, scene.path(), 5, fresh, 0.5, tmp_path / "ck.npz", "b", progress=False)
-    assert resumed == 0  # a checkpoint of another run is not used
+    calls[:] = []
+    other, resumed = run_in_chunks(counted, scene.path(), 3, fresh, 0.5, tmp_path / "ck.npz", "b", progress=False)
+    assert resumed == 0 and len(calls) == 2  # a checkpoint of another run is not used
 
 
 def test_cli_run_of_an_incremental_spfc_scene_and_plot(tmp_path, capsys):
