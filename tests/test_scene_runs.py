@@ -287,3 +287,15 @@ def test_pareto_front_and_the_help_texts(capsys):
         assert info.value.code == 0
     text = capsys.readouterr().out
     assert "model = \"fhem\"" in text and "--full" in text and "--increment" in text and "checkpoint" in text
+
+
+def test_shipped_example_scenes_load_and_the_fhem_plate_runs(tmp_path, capsys):
+    from importlib import resources
+
+    data = resources.files("jaxdem") / "data"
+    tension = load_scene(data / "bonded_tension.toml")
+    assert tension.incremental and tension.increments.chunk == 8 and tension.increments.solver == "newton"
+    assert main(["run", str(data / "fhem_plate.toml"), "--out", str(tmp_path), "--no-progress"]) == 0
+    printed = capsys.readouterr().out
+    residual = float(printed.split("equilibrium residual")[1].split()[0])
+    assert residual < 1e-12 and (tmp_path / "stress.png").exists()
