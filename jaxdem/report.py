@@ -94,7 +94,8 @@ def _markdown(report, cells) -> str:
         "## Error against run time",
         "",
         "Run times are of the compiled function (median of warm calls; CHOLMOD's factor cache "
-        "cleared before each), compile time apart. Rows on the Pareto front (no other row is both "
+        "cleared before each), compile time apart (about 0 where a row reuses the program that an "
+        "earlier row of the same shapes compiled). Rows on the Pareto front (no other row is both "
         "faster and more accurate) are marked ★.",
     ]
     for name, study in report["error_time"].items():
