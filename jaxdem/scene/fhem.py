@@ -35,6 +35,7 @@ from ..contact.bond import BondParams
 from ..errors import InvalidGeometryError, InvalidParameterError, SceneError
 from ..geometry.honeycomb import PolygonMesh, honeycomb_mesh, honeycomb_rectangle
 from ..models.fhem import FHEMParams, FHEMSystem, edge_nodes, fhem_params, fhem_system, traction_loads
+from ..solve.linear import METHODS
 from .law import Increments, proportional_path, read_increments, read_law
 from .schema import apply_dofs, check_keys, choice, integer, number, pair, read_toml
 
@@ -130,7 +131,7 @@ class FHEMScene:
         law = read_law(data, system.spring_dofs.shape[0], kn, kt_ratio * kn, shear_breaks=False)
         increments = None if law is None else read_increments(data, float(law.width))
         return cls(str(data.get("title", "FHEM scene")), mesh, system, params,
-                   choice(solver, "method", "[solver]", ("auto", "direct", "cholesky", "cg"), "auto"), law, increments)
+                   choice(solver, "method", "[solver]", METHODS, "auto"), law, increments)
 
     def check(self) -> None:
         """Name a cluster of cells left free to move rigidly (before an incremental run)."""

@@ -11,7 +11,7 @@ the user's consistent units) is documented in the README; in short::
     [springs]      kn, kt, wall_kn, wall_kt, rotations
     [gravity]      density, g = [gx, gy], thickness
     [eigenforces]  lambda_n, lambda_t
-    [solver]       method = "auto" | "direct" | "cg"
+    [solver]       method = "auto" | "cholesky" | "direct" | "cg"
     [[walls]]      name, side | (point, normal), ux, uy, phi, force, moment
     [[disks]]      ids | near = side (within = radii), ux, uy, phi, force, moment
     [law], [increments]   contact law and load path of an incremental run (:mod:`.law`);
@@ -37,7 +37,8 @@ from ..geometry import (
 )
 from ..models.spfc import SPFCParams, SPFCSystem, spfc_params, spfc_system
 from .law import Increments, proportional_path, read_increments, read_law
-from .schema import apply_dofs, check_keys, number, pair, read_toml
+from ..solve.linear import METHODS
+from .schema import apply_dofs, check_keys, choice, flag, number, pair, read_toml
 
 _KEYS = {
     "": {"title", "model", "packing", "springs", "gravity", "eigenforces", "solver", "walls", "disks", "law",
@@ -97,7 +98,7 @@ class SPFCScene:
         packing = _load_packing(pk, base)
         sp = data["springs"]
         _check_keys(sp, "springs", "[springs]")
-        rotations = bool(sp.get("rotations", True))
+        rotations = flag(sp, "rotations", "[springs]", True)
         dpb = 3 if rotations else 2
 
         wall_specs = data.get("walls", [])
@@ -146,7 +147,7 @@ class SPFCScene:
         law = read_law(data, topology.n_contacts, kn_c, kt_c, wall=wall)
         increments = None if law is None else read_increments(data, float(law.width))
         return cls(str(data.get("title", "SPFC scene")), packing, walls, topology, system, params,
-                   str(solver.get("method", "auto")), law, increments)
+                   choice(solver, "method", "[solver]", METHODS, "auto"), law, increments)
 
     def check(self) -> None:
         """Name bad stiffnesses and unheld bodies (before an incremental run)."""
