@@ -299,3 +299,23 @@ def test_shipped_example_scenes_load_and_the_fhem_plate_runs(tmp_path, capsys):
     printed = capsys.readouterr().out
     residual = float(printed.split("equilibrium residual")[1].split()[0])
     assert residual < 1e-12 and (tmp_path / "stress.png").exists()
+
+
+def test_values_with_units_are_converted_and_wrong_units_are_named(tmp_path):
+    """``E = "1 GPa"``, ``a = "10 mm"``, ``ux = "40 um"``, strengths in kPa give the same
+    scene as SI numbers; a unit of the wrong kind or an unknown one is a SceneError."""
+    si = load_scene(_write(tmp_path, FHEM_LAW, "si.toml"))
+    text = (FHEM_LAW.replace("a = 0.01", 'a = "10 mm"').replace("E = 1.0e9", 'E = "1 GPa"')
+            .replace("ux = 4.0e-5", 'ux = "40 um"').replace("tensile = 3.0e5", 'tensile = "300 kPa"'))
+    units = load_scene(_write(tmp_path, text, "units.toml"))
+    np.testing.assert_allclose(units.params.prescribed, si.params.prescribed, rtol=1e-15)
+    assert float(units.params.E) == 1e9 and units.mesh.a == 0.01
+    np.testing.assert_allclose(units.law.tensile, si.law.tensile, rtol=1e-15)
+    for bad, message in (('E = "10 mm"', r"\[material\]\.E needs a stress unit \(Pa, kPa, MPa, GPa\), got 'mm'"),
+                         ('E = "1 Gpa"', "needs a stress unit"), ('E = "ten GPa"', "must be a number or 'value unit'"),
+                         ('nu = "0.25 Pa"', "takes a plain number")):
+        with pytest.raises(SceneError, match=message):
+            load_scene(_write(tmp_path, FHEM_LAW.replace(bad.split(" = ")[0] + " = " + ("1.0e9" if bad.startswith("E")
+                                                                                          else "0.25"), bad)))
+    with pytest.raises(SceneError, match=r"\[springs\]\.kn needs a stiffness unit"):
+        load_scene(_write(tmp_path, SPFC_LAW.replace("kn = 2.0e8", 'kn = "2e8 N"')))

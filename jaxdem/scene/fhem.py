@@ -109,7 +109,7 @@ class FHEMScene:
         if "gravity" in data:
             g = data["gravity"]
             check_keys(g, _KEYS["gravity"], "[gravity]")
-            body_force = number(g, "density", "[gravity]", positive=True) * np.asarray(
+            body_force = number(g, "density", "[gravity]", positive=True, kind="density") * np.asarray(
                 pair(g, "g", "[gravity]", (0.0, -9.81)))
         eigenstrain = None
         if "eigenstrain" in data:
@@ -117,7 +117,7 @@ class FHEMScene:
             check_keys(e, _KEYS["eigenstrain"], "[eigenstrain]")
             eps = [number(e, k, "[eigenstrain]", 0.0) for k in ("exx", "eyy", "exy")]
             eigenstrain = np.tile(eps, (mesh.n_cells, 1))
-        E, nu = number(mat, "E", w, positive=True), number(mat, "nu", w)
+        E, nu = number(mat, "E", w, positive=True, kind="stress"), number(mat, "nu", w)
         alpha = number(mat, "alpha", w, positive=True) if "alpha" in mat else None
         kt_ratio = number(mat, "kt_ratio", w, 1.0, non_negative=True)
         try:
@@ -128,7 +128,7 @@ class FHEMScene:
         solver = data.get("solver", {})
         check_keys(solver, _KEYS["solver"], "[solver]")
         kn = float(params.alpha) * E / mesh.a
-        law = read_law(data, system.spring_dofs.shape[0], kn, kt_ratio * kn, shear_breaks=False)
+        law = read_law(data, system.spring_dofs.shape[0], kn, kt_ratio * kn, shear_breaks=False, strength="stress")
         increments = None if law is None else read_increments(data, float(law.width))
         return cls(str(data.get("title", "FHEM scene")), mesh, system, params,
                    choice(solver, "method", "[solver]", METHODS, "auto"), law, increments)
@@ -159,7 +159,7 @@ class FHEMScene:
 def _mesh(spec) -> PolygonMesh:
     check_keys(spec, _KEYS["mesh"], "[mesh]")
     w = "[mesh]"
-    a = number(spec, "a", w, positive=True)
+    a = number(spec, "a", w, positive=True, kind="length")
     holes = spec.get("holes", [])
     if not isinstance(holes, list) or any(not isinstance(h, list) or len(h) != 3 for h in holes):
         raise SceneError(f"{w}.holes must be a list of [cx, cy, radius], got {holes!r}")

@@ -53,10 +53,12 @@ class Increments:
                     stop_after_drop=self.stop_after_drop)
 
 
-def read_law(data: dict, n: int, kn, kt, wall=None, shear_breaks: bool = True):
+def read_law(data: dict, n: int, kn, kt, wall=None, shear_breaks: bool = True, strength: str = "force"):
     """:class:`~jaxdem.contact.bond.BondParams` of the ``[law]`` table for ``n`` contacts
     with stiffnesses ``kn``, ``kt``; ``wall`` marks contacts with a platen (no tensile
-    strength or cohesion, friction ``wall_tan_phi``). ``None`` without a ``[law]``."""
+    strength or cohesion, friction ``wall_tan_phi``); ``strength`` is the kind of unit of
+    the strengths (``"force"`` for SPFC contacts, ``"stress"`` for FHEM interfaces).
+    ``None`` without a ``[law]``."""
     if "law" not in data:
         if "increments" in data:
             raise SceneError("[increments] needs a [law]: a linear scene is one solve, its response is "
@@ -65,11 +67,12 @@ def read_law(data: dict, n: int, kn, kt, wall=None, shear_breaks: bool = True):
     law = data["law"]
     check_keys(law, LAW_KEYS if wall is not None else LAW_KEYS - {"wall_tan_phi"}, "[law]")
     w = "[law]"
-    tensile = number(law, "tensile", w, non_negative=True)
-    cohesion = number(law, "cohesion", w, non_negative=True)
+    tensile = number(law, "tensile", w, non_negative=True, kind=strength)
+    cohesion = number(law, "cohesion", w, non_negative=True, kind=strength)
     tan_phi = number(law, "tan_phi", w, 0.0, non_negative=True)
     tan_phi_r = number(law, "tan_phi_r", w, tan_phi, non_negative=True)
-    optional = {k: number(law, k, w, positive=True) for k in ("exponent", "delta_ref", "k0") if k in law}
+    kinds = {"exponent": None, "delta_ref": "length", "k0": strength}
+    optional = {k: number(law, k, w, positive=True, kind=u) for k, u in kinds.items() if k in law}
     wall = np.zeros(n, bool) if wall is None else np.asarray(wall)
     wall_phi = number(law, "wall_tan_phi", w, tan_phi, non_negative=True)
     try:

@@ -1,6 +1,12 @@
-"""Validation helpers shared by the scene readers: allowed keys, numbers, DOF values.
+"""Validation helpers shared by the scene readers: allowed keys, numbers, units, DOF values.
 
 Every check raises :class:`~jaxdem.errors.SceneError` naming the table and key.
+
+A dimensional value may be a plain number (in the scene's consistent units) or a
+string with a unit, ``"69 GPa"``, ``"10 mm"``, ``"2.5e8 N/m"``, converted to SI; a
+unit of the wrong kind (``E = "10 mm"``) or an unknown one is an error that lists the
+allowed units (:data:`UNITS`). Mixing SI plain numbers with unit strings is fine;
+plain numbers in other units are not converted.
 """
 
 from __future__ import annotations
@@ -29,14 +35,45 @@ def check_keys(table, allowed: set, where: str) -> None:
         raise SceneError(f"unknown key(s) {sorted(unknown)} in {where}; allowed: {sorted(allowed)}")
 
 
-def number(table, key, where, default=None, positive=False, non_negative=False) -> float:
-    """``table[key]`` (or ``default``) as a float; a missing value without default, a
-    non-number, or a value of the wrong sign is a :class:`SceneError`."""
+UNITS = {  # SI factor of every unit a scene may name, by the kind of quantity
+    "length": {"m": 1.0, "cm": 1e-2, "mm": 1e-3, "um": 1e-6, "km": 1e3},
+    "force": {"N": 1.0, "kN": 1e3, "MN": 1e6},
+    "stress": {"Pa": 1.0, "kPa": 1e3, "MPa": 1e6, "GPa": 1e9},
+    "stiffness": {"N/m": 1.0, "kN/m": 1e3, "MN/m": 1e6, "N/mm": 1e3, "kN/mm": 1e6, "MN/mm": 1e9},
+    "moment": {"N m": 1.0, "kN m": 1e3, "N mm": 1e-3},
+    "density": {"kg/m3": 1.0, "g/cm3": 1e3, "t/m3": 1e3},
+}
+
+
+def quantity(value, kind: str | None, where: str) -> float:
+    """A number, or a ``"value unit"`` string of the ``kind`` of :data:`UNITS`, in SI."""
+    if isinstance(value, str) and value != "free":
+        text = value.strip()
+        head, _, unit = text.partition(" ")
+        allowed = UNITS.get(kind, {})
+        if not allowed:
+            raise SceneError(f"{where} takes a plain number (it has no unit), got {value!r}")
+        try:
+            magnitude = float(head)
+        except ValueError:
+            raise SceneError(f"{where} must be a number or 'value unit', got {value!r}") from None
+        unit = unit.strip()
+        if unit not in allowed:
+            raise SceneError(f"{where} needs a {kind} unit ({', '.join(allowed)}), got {unit!r} in {value!r}")
+        return magnitude * allowed[unit]
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise SceneError(f"{where} must be a number, got {value!r}")
+    return float(value)
+
+
+def number(table, key, where, default=None, positive=False, non_negative=False, kind: str | None = None) -> float:
+    """``table[key]`` (or ``default``) as a float, converted to SI when given with a unit
+    of ``kind`` (module docstring); a missing value without default, a non-number, a
+    wrong unit or a value of the wrong sign is a :class:`SceneError`."""
     value = table.get(key, default)
     if value is None:
         raise SceneError(f"{where} needs '{key}'")
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise SceneError(f"{where}.{key} must be a number, got {value!r}")
+    value = quantity(value, kind, f"{where}.{key}")
     if positive and not value > 0:
         raise SceneError(f"{where}.{key} must be positive, got {value!r}")
     if non_negative and not value >= 0:
@@ -78,7 +115,8 @@ def pair(table, key, where, default=(0.0, 0.0)):
 
 def apply_dofs(spec, names, rows, fixed, prescribed, where) -> None:
     """Set the DOFs named in ``spec`` (``names[k]`` is column ``k``) on ``rows``: a number
-    prescribes that value, ``"free"`` frees the DOF; DOFs not named keep their state."""
+    (or a length with its unit, for ``ux`` and ``uy``) prescribes that value, ``"free"``
+    frees the DOF; DOFs not named keep their state."""
     for k, name in enumerate(names):
         if name not in spec:
             continue
@@ -86,7 +124,7 @@ def apply_dofs(spec, names, rows, fixed, prescribed, where) -> None:
         if value == "free":
             fixed[rows, k] = False
             continue
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
+        if isinstance(value, bool) or not isinstance(value, (int, float, str)):
             raise SceneError(f"{where}.{name} must be a number or \"free\", got {value!r}")
         fixed[rows, k] = True
-        prescribed[rows, k] = float(value)
+        prescribed[rows, k] = quantity(value, "length" if name in ("ux", "uy") else None, f"{where}.{name}")

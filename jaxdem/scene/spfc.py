@@ -122,29 +122,29 @@ class SPFCScene:
             _apply_bc(d, _select_disks(d, packing, where), fixed, prescribed, load, dpb, where)
         system = spfc_system(topology, rotations=rotations, fixed=fixed)
 
-        kn = number(sp, "kn", "[springs]")
-        kt = number(sp, "kt", "[springs]")
+        kn = number(sp, "kn", "[springs]", kind="stiffness")
+        kt = number(sp, "kt", "[springs]", kind="stiffness")
         wall = topology.is_wall_contact
-        kn_c = np.where(wall, number(sp, "wall_kn", "[springs]", kn), kn)
-        kt_c = np.where(wall, number(sp, "wall_kt", "[springs]", kt), kt)
+        kn_c = np.where(wall, number(sp, "wall_kn", "[springs]", kn, kind="stiffness"), kn)
+        kt_c = np.where(wall, number(sp, "wall_kt", "[springs]", kt, kind="stiffness"), kt)
 
         body_force = None
         if "gravity" in data:
             g = data["gravity"]
             _check_keys(g, "gravity", "[gravity]")
             vec = np.asarray(pair(g, "g", "[gravity]", (0.0, -9.81)))
-            body_force = number(g, "density", "[gravity]", positive=True) * number(
-                g, "thickness", "[gravity]", 1.0, positive=True) * vec
+            body_force = number(g, "density", "[gravity]", positive=True, kind="density") * number(
+                g, "thickness", "[gravity]", 1.0, positive=True, kind="length") * vec
         eigen = None
         if "eigenforces" in data:
             e = data["eigenforces"]
             _check_keys(e, "eigenforces", "[eigenforces]")
-            eigen = np.array([number(e, "lambda_n", "[eigenforces]", 0.0), number(e, "lambda_t", "[eigenforces]", 0.0)])
+            eigen = np.array([number(e, "lambda_n", "[eigenforces]", 0.0, kind="force"), number(e, "lambda_t", "[eigenforces]", 0.0, kind="force")])
         params = spfc_params(system, kn_c, kt_c, load=load, prescribed=prescribed, eigen=eigen,
                              body_force=body_force)
         solver = data.get("solver", {})
         _check_keys(solver, "solver", "[solver]")
-        law = read_law(data, topology.n_contacts, kn_c, kt_c, wall=wall)
+        law = read_law(data, topology.n_contacts, kn_c, kt_c, wall=wall, strength="force")
         increments = None if law is None else read_increments(data, float(law.width))
         return cls(str(data.get("title", "SPFC scene")), packing, walls, topology, system, params,
                    choice(solver, "method", "[solver]", METHODS, "auto"), law, increments)
@@ -186,7 +186,7 @@ def _load_packing(pk: dict, base: Path) -> Packing:
     elif src == "lattice":
         lat = pk["lattice"]
         _check_keys(lat, "lattice", "[packing.lattice]")
-        packing = triangular_packing(int(lat["nx"]), int(lat["ny"]), number(lat, "radius", "[packing.lattice]", 1.0, True))
+        packing = triangular_packing(int(lat["nx"]), int(lat["ny"]), number(lat, "radius", "[packing.lattice]", 1.0, True, kind="length"))
     else:
         rnd = pk["random"]
         _check_keys(rnd, "random", "[packing.random]")
@@ -239,4 +239,4 @@ def _apply_bc(spec, bodies, fixed, prescribed, load, dpb, where):
     if "moment" in spec:
         if dpb == 2:
             raise SceneError(f"{where} applies a moment but [springs].rotations is false")
-        load[bodies, 2] += number(spec, "moment", where)
+        load[bodies, 2] += number(spec, "moment", where, kind="moment")
