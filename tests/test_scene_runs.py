@@ -319,3 +319,22 @@ def test_values_with_units_are_converted_and_wrong_units_are_named(tmp_path):
                                                                                           else "0.25"), bad)))
     with pytest.raises(SceneError, match=r"\[springs\]\.kn needs a stiffness unit"):
         load_scene(_write(tmp_path, SPFC_LAW.replace("kn = 2.0e8", 'kn = "2e8 N"')))
+
+
+def test_load_controlled_curve_is_the_work_conjugate_pair(tmp_path):
+    """Under load control (a point force, nothing prescribed to move) the curve's load is the
+    load factor times |sum f| and its displacement U . f / |sum f|, so that their product
+    is the work of the applied loads."""
+    text = SPFC_LAW.replace('uy = 4.0e-5\nphi = 0.0', 'uy = "free"\nforce = [0.0, 2.0e2]').replace(
+        "stop_after_drop = 0.5\n", "").replace("steps = 10", "steps = 4")
+    scene = load_scene(_write(tmp_path, text))
+    assert not np.asarray(scene.params.prescribed).any()
+    out = tmp_path / "out"
+    assert main(["run", str(tmp_path / "scene.toml"), "--out", str(out), "--no-progress"]) == 0
+    res = _results(out)
+    f = np.asarray(scene.params.load)
+    top = f[:, 1] > 0
+    total = f[:, 1].sum()
+    np.testing.assert_allclose(res["curve_load"], np.arange(1, 5) / 4 * total, rtol=1e-15)
+    np.testing.assert_allclose(res["curve_displacement"], res["U"][:, top, 1] @ f[top, 1] / total, rtol=1e-12)
+    assert res["converged"].all() and (np.diff(res["curve_displacement"]) > 0).all()
