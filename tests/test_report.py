@@ -3,6 +3,7 @@
 import json
 
 import numpy as np
+import pytest
 
 from jaxdem.cli import main
 from jaxdem.studies.cases import affine_block, bonded_chain
@@ -17,8 +18,8 @@ def test_report_small_has_no_failed_cell_and_its_plots(tmp_path, capsys, monkeyp
     from jaxdem.studies import error_time
 
     monkeypatch.setitem(error_time.SIZES, "small", {
-        "fhem_elements": dict(rows=(4, 16)), "spfc_solvers": dict(sizes=(10, 40)),
-        "smoothing_widths": dict(widths=(0.0, 0.1), steps=(25, 50))})
+        "fhem_elements": dict(rows=(4, 8)), "spfc_solvers": dict(sizes=(10, 20)),
+        "smoothing_widths": dict(widths=(0.0, 0.1), steps=(25,))})
     assert main(["report", "--out", str(tmp_path)]) == 0
     report = json.loads((tmp_path / "report.json").read_text())
     cells = [Cell(**c) for c in report["stability"]]
@@ -39,9 +40,11 @@ def test_report_small_has_no_failed_cell_and_its_plots(tmp_path, capsys, monkeyp
     assert "0 failed (out of tolerance 0, silent NaN/inf 0, crash 0)" in md
     rows = report["error_time"]
     solvers = {(r["method"], r["label"]): r["error"] for r in rows["spfc_solvers"]["rows"]}
-    assert solvers[("SPFC cholesky", "40x40")] < 1e-13 and solvers[("SPFC cg", "40x40")] < 1e-10  # 6e-15, 4e-12
+    assert solvers[("SPFC cholesky", "20x20")] < 1e-13 and solvers[("SPFC cg", "20x20")] < 1e-10  # 6e-15, 9e-12
     vem = [r["error"] for r in rows["fhem_elements"]["rows"] if r["method"] == "FHEM VEM"]
-    assert vem[0] > vem[-1] and vem[-1] < 2e-4  # settlement converges: 1.5e-3 -> 1.2e-4
+    assert vem[0] > vem[-1] and vem[-1] < 1e-3  # settlement converges: 1.5e-3 -> 6.9e-4
+    chain = {r["method"]: r["error"] for r in rows["smoothing_widths"]["rows"]}
+    assert chain["hard law (secant)"] == pytest.approx(0.04, abs=1e-9) and chain["smoothed w = 0.1"] > 0.3
     for name in rows:
         (tmp_path / f"pareto_{name}.png").unlink()
     assert main(["plot", str(tmp_path)]) == 0

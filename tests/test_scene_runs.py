@@ -140,6 +140,10 @@ def test_spfc_law_scene_is_the_python_api_and_its_chunks_resume(tmp_path):
     stop, calls[:] = False, []
     chunked, resumed = run_in_chunks(counted, scene.path(), 3, fresh, 0.5, tmp_path / "ck.npz", "a", progress=False)
     assert resumed == 3 and len(calls) == 1  # increments 4-6, then the drop stops the run
+    calls[:] = []
+    again, resumed = run_in_chunks(counted, scene.path(), 3, fresh, 0.5, tmp_path / "ck.npz", "a", progress=False)
+    assert resumed == 6 and not calls  # a finished run is only loaded
+    np.testing.assert_array_equal(again.U, chunked.U)
     np.testing.assert_array_equal(chunked.converged, ref.converged)
     # to 1e-12 up to the peak, across the chunk boundary; the cracking increment 6 (hundreds
     # of secant iterations through the snap-back) lands on a nearby equilibrium that depends

@@ -89,9 +89,15 @@ def run_in_chunks(run, path: LoadPath, chunk: int, state: ContactState, stop_aft
     resumed = len(done["U"][0]) if saved is not None else 0
     pad = -steps % chunk
     padded = jax.tree_util.tree_map(lambda a: jnp.concatenate([a, jnp.repeat(a[-1:], pad, axis=0)]), path)
-    loads = support_load(np.concatenate(done["reaction"]), direction) if resumed else np.zeros(0)
-    peak = float(loads.max(initial=0.0))
-    alive = resumed == 0 or bool(np.concatenate(done["converged"])[-1])
+    def carries_on(loads, ok, peak):
+        """Whether the run goes on after these increments: all converged, no stop rule fired."""
+        return bool(ok.all()) and not (stop_after_drop is not None and loads[-1] < (1 - stop_after_drop) * peak)
+
+    peak, alive = 0.0, True
+    if resumed:
+        ok, loads = np.concatenate(done["converged"]), support_load(np.concatenate(done["reaction"]), direction)
+        peak = float(loads[ok].max(initial=0.0))
+        alive = carries_on(loads, ok, peak)
     with tqdm(total=steps, initial=resumed, desc="increments", unit="inc", disable=not progress) as bar:
         start = resumed
         while start < steps and alive:
@@ -105,7 +111,7 @@ def run_in_chunks(run, path: LoadPath, chunk: int, state: ContactState, stop_aft
             ok = done["converged"][-1]
             loads = support_load(done["reaction"][-1], direction)
             peak = max(peak, float(loads[ok].max(initial=0.0)))
-            alive = bool(ok.all()) and not (stop_after_drop is not None and loads[-1] < (1 - stop_after_drop) * peak)
+            alive = carries_on(loads, ok, peak)
             start += keep
             if checkpoint is not None:
                 _save_checkpoint(checkpoint, fingerprint, done, state)
