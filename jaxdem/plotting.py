@@ -131,6 +131,17 @@ def _magnify(size, U):
     return 0.1 * size / max(np.abs(np.asarray(U)[:, :2]).max(initial=0.0), 1e-300)
 
 
+def _deformed_cells(mesh, moves, magnify, values, label):
+    """Figure and axes with the FHEM cells' vertices moved by ``magnify * moves`` (from
+    ``mesh.vertex_displacements``), coloured by one of ``values`` per cell."""
+    fig, ax = _figure(mesh.width, mesh.height)
+    cells = PolyCollection([x + magnify * m for x, m in zip(mesh.vertices(), moves)], array=np.asarray(values),
+                           cmap="viridis", edgecolors="k", linewidths=0.3)
+    ax.add_collection(cells)
+    fig.colorbar(cells, ax=ax, label=label, shrink=0.8)
+    return fig, ax
+
+
 def displacement_field(scene, U, path, magnify: float | None = None, title=None) -> Path:
     """``|u|`` per disk (SPFC, at the displaced centres) or per cell corner mean (FHEM,
     deformed mesh); ``magnify`` defaults to 10 % of the body size over the largest ``|u|``."""
@@ -139,12 +150,7 @@ def displacement_field(scene, U, path, magnify: float | None = None, title=None)
         mesh = scene.mesh
         magnify = _magnify(max(mesh.width, mesh.height), U) if magnify is None else magnify
         moves = mesh.vertex_displacements(U)
-        values = [np.linalg.norm(m, axis=1).mean() for m in moves]
-        fig, ax = _figure(mesh.width, mesh.height)
-        cells = PolyCollection([x + magnify * m for x, m in zip(mesh.vertices(), moves)], array=np.asarray(values),
-                               cmap="viridis", edgecolors="k", linewidths=0.2)
-        ax.add_collection(cells)
-        fig.colorbar(cells, ax=ax, label="|u|", shrink=0.8)
+        fig, ax = _deformed_cells(mesh, moves, magnify, [np.linalg.norm(m, axis=1).mean() for m in moves], "|u|")
     else:
         n = scene.packing.n
         xmin, ymin, xmax, ymax = scene.packing.bounds()
@@ -206,12 +212,8 @@ def fhem_deformed(mesh, U, stress, path, component: int = 0, magnify: float | No
     """
     U = np.asarray(U)
     magnify = _magnify(max(mesh.width, mesh.height), U) if magnify is None else magnify
-    polygons = [x + magnify * u for x, u in zip(mesh.vertices(), mesh.vertex_displacements(U))]
-    fig, ax = _figure(mesh.width, mesh.height)
-    collection = PolyCollection(polygons, array=np.asarray(stress)[:, component], cmap="viridis",
-                                edgecolors="k", linewidths=0.3)
-    ax.add_collection(collection)
-    fig.colorbar(collection, ax=ax, label=STRESS_NAMES[component])
+    fig, ax = _deformed_cells(mesh, mesh.vertex_displacements(U), magnify, np.asarray(stress)[:, component],
+                              STRESS_NAMES[component])
     ax.autoscale_view()
     ax.set_title(f"FHEM deformed mesh (displacements x {magnify:.3g})", fontsize=10)
     return _save(fig, path)

@@ -14,6 +14,7 @@ the larger sizes and the intermediate values of every sweep (several minutes).
 from __future__ import annotations
 
 import json
+import os
 import platform
 import time
 from datetime import datetime, timezone
@@ -59,7 +60,7 @@ def write_report(out, full: bool = False, progress: bool = True) -> str:
     report = {
         "created": datetime.now(timezone.utc).isoformat(timespec="seconds"), "size": size,
         "machine": {"platform": platform.platform(), "python": platform.python_version(), "jax": jax.__version__,
-                    "device": jax.devices()[0].device_kind, "cpu_count": __import__("os").cpu_count()},
+                    "device": jax.devices()[0].device_kind, "cpu_count": os.cpu_count()},
         "error_time": studies, "stability": [c.as_dict() for c in cells],
         "seconds": time.perf_counter() - t0,
     }

@@ -28,7 +28,6 @@ import json
 import time
 from pathlib import Path
 
-import equinox as eqx
 import numpy as np
 
 FIGURES = ("force_chains", "cracks", "displacement", "stress", "load_displacement")
@@ -56,13 +55,11 @@ def _fingerprint(path: Path) -> str:
 def _stress(scene, U, force):
     """Per FHEM cell (``cell_stress``) or per SPFC disk (Love-Weber), for one state."""
     from .plotting import disk_stress
+    from .solve.fhem_static import cell_stress
 
     if scene.model == "fhem":
-        return np.asarray(_cell_stress(scene.system, scene.params, U))
+        return np.asarray(cell_stress(scene.system, scene.params, U))
     return disk_stress(scene.topology, force)
-
-
-_cell_stress = eqx.filter_jit(lambda system, params, U: system.cell_stress(params, U))
 
 
 def _grid(scene, U, force, intact=None):
@@ -153,15 +150,14 @@ def _linear(scene) -> dict:
 
 def _incremental(scene, out: Path, scene_path: Path, progress: bool):
     from .contact.bond import ContactState
-    from .solve.chunked import run_in_chunks
+    from .solve.chunked import FIELDS, run_in_chunks
 
     scene.check()
     result, resumed = run_in_chunks(scene.run, scene.path(), scene.increments.chunk,
                                     ContactState.fresh(int(np.shape(scene.law.kn)[0])),
                                     scene.increments.stop_after_drop, out / "checkpoint.npz",
                                     _fingerprint(scene_path), progress)
-    results = {k: np.asarray(getattr(result, k)) for k in
-               ("U", "force", "reaction", "intact", "converged", "iterations", "residual")}
+    results = {k: np.asarray(getattr(result, k)) for k in FIELDS}
     results["curve_displacement"], results["curve_load"] = curve(scene, results["U"], results["reaction"])
     return results, resumed
 
@@ -177,14 +173,15 @@ def _write(scene, results: dict, out: Path) -> list[str]:
         paths = write_results(scene, final["U"], final["force"], final["reaction"], out)
     else:
         paths = write_fhem_results(scene, final["U"], final["reaction"], _stress(scene, final["U"], None), out)
-    intact = results["intact"] if incremental else None
-    _grid(scene, final["U"], final["force"], None if intact is None else intact[-1]).write(out / "state.vtu")
+    if incremental:
+        intact, steps = results["intact"], len(results["U"])
+        grids = [_grid(scene, results["U"][k], results["force"][k], intact[k]) for k in range(steps)]
+        paths.append(write_series(grids, out / "series", "state"))
+        grids[-1].write(out / "state.vtu")  # the final state, as in the series
+    else:
+        _grid(scene, final["U"], final["force"]).write(out / "state.vtu")
     paths += [out / "results.npz", out / "state.vtu"]
     if incremental:
-        steps = len(results["U"])
-        write_series((_grid(scene, results["U"][k], results["force"][k], intact[k]) for k in range(steps)),
-                     out / "series", "state")
-        paths.append(out / "series" / "state.pvd")
         np.savetxt(out / "curve.csv", np.column_stack([
             np.arange(1, steps + 1), results["curve_displacement"], results["curve_load"],
             (intact < 0.5).sum(axis=1), results["converged"], results["iterations"], results["residual"]]),

@@ -51,15 +51,3 @@ def compression(system, delta=1e-3, kn=1.0, kt=0.5):
     prescribed = np.zeros((system.n_bodies, system.dpb))
     prescribed[-1, 1] = -delta
     return jd.spfc_params(system, kn, kt, prescribed=prescribed)
-
-
-def _jitted():
-    import equinox as eqx
-
-    from jaxdem.solve.fhem_static import solve_fhem_static
-
-    return eqx.filter_jit(solve_fhem_static), eqx.filter_jit(lambda system, params, U: system.cell_stress(params, U))
-
-
-# jitted FHEM solve and cell stresses for the tests (op-by-op dispatch was 5-10x slower)
-fhem_solve, cell_stress = _jitted()

@@ -4,10 +4,11 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
-from helpers import cell_stress, central_difference, fhem_solve, relative_error
+from helpers import central_difference, relative_error
 
 from jaxdem.geometry.honeycomb import honeycomb_rectangle
 from jaxdem.models.fhem import fhem_params, fhem_system
+from jaxdem.solve.fhem_static import cell_stress, solve_fhem_jit
 
 
 def test_honeycomb_rectangle_has_straight_faces_and_no_area_error():
@@ -49,7 +50,7 @@ def test_vem_block_is_exact_up_to_the_penalty_compliance():
     errors = {}
     for alpha in (1e3, 1e4):
         mesh, system, side, params = _tension_block("vem", alpha=alpha)
-        sol = fhem_solve(system, params)
+        sol = solve_fhem_jit(system, params)
         assert float(sol.residual) < 1e-9
         errors[alpha] = _moduli(mesh, side, sol, 1.0, 0.25, 1e-3)
     # measured: E' error -5.6e-5 at alpha = 1e4 (about -0.56 / alpha), ten times more at 1e3
@@ -59,7 +60,7 @@ def test_vem_block_is_exact_up_to_the_penalty_compliance():
 
 def test_bem_block_errors_are_those_of_the_paper_element():
     mesh, system, side, params = _tension_block("bem")
-    sol = fhem_solve(system, params)
+    sol = solve_fhem_jit(system, params)
     dE, dnu = _moduli(mesh, side, sol, 1.0, 0.25, 1e-3)
     # measured for a 4 x 4 block: E' -1.85 %, nu' +25.2 % (the n = 1 cell's patch-test error)
     assert dE == pytest.approx(-0.0185, abs=5e-4)
@@ -75,7 +76,7 @@ def test_rigid_motion_of_the_boundary_strains_nothing_in_vem_cells():
     rigid = np.stack([1e-3 - 2e-3 * x[:, 1], -5e-4 + 2e-3 * x[:, 0]], axis=1)
     for element, tol in (("vem", 1e-9), ("bem", None)):
         system = fhem_system(mesh, element, fixed=fixed)
-        sol = fhem_solve(system, fhem_params(system, 1.0, 0.3, prescribed=rigid))
+        sol = solve_fhem_jit(system, fhem_params(system, 1.0, 0.3, prescribed=rigid))
         error = np.abs(np.asarray(sol.displacement) - rigid).max() / np.abs(rigid).max()
         if tol is None:
             assert error > 1e-2  # the BEM cell does not annihilate the rotation (measured 3.6 %)
@@ -86,8 +87,8 @@ def test_rigid_motion_of_the_boundary_strains_nothing_in_vem_cells():
 def test_same_answer_in_m_pa_and_mm_mpa():
     mesh, system, side, params = _tension_block("bem", E=30e9, nu=0.2, a=0.05, stress=2e6)
     mesh_mm, system_mm, side_mm, params_mm = _tension_block("bem", E=30e3, nu=0.2, a=50.0, stress=2.0)
-    u = np.asarray(fhem_solve(system, params).displacement)
-    u_mm = np.asarray(fhem_solve(system_mm, params_mm).displacement)
+    u = np.asarray(solve_fhem_jit(system, params).displacement)
+    u_mm = np.asarray(solve_fhem_jit(system_mm, params_mm).displacement)
     assert relative_error(u_mm * 1e-3, u) < 1e-10
 
 
@@ -98,7 +99,7 @@ def test_gradients_wrt_E_nu_and_penalty(element):
     def gauge(x):
         E, nu, alpha = x
         p = fhem_params(system, E, nu, alpha=alpha, load=params.load)
-        return fhem_solve(system, p).displacement[side["right"], 0].mean()
+        return solve_fhem_jit(system, p).displacement[side["right"], 0].mean()
 
     x = np.array([1.3, 0.22, 50.0])
     g = jax.grad(gauge)(jnp.asarray(x))
@@ -121,7 +122,7 @@ def test_cantilever_against_a_fine_fem_continuum():
 
     def error(rows, element):
         system, params, tip = fhem_cantilever(rows, element)
-        return tip(fhem_solve(system, params).displacement) / reference - 1.0
+        return tip(solve_fhem_jit(system, params).displacement) / reference - 1.0
 
     vem = [error(rows, "vem") for rows in (4, 8)]
     # measured: +16.7 %, +4.9 % (+1.4 % at 16 rows): too soft, converging like h^1.8
@@ -151,7 +152,7 @@ def test_cell_stress_of_the_tension_block_and_the_deformed_mesh_plot(tmp_path):
     from jaxdem.plotting import fhem_deformed
 
     mesh, system, side, params = _tension_block("vem", stress=2e-3)
-    sol = fhem_solve(system, params)
+    sol = solve_fhem_jit(system, params)
     stress = np.asarray(cell_stress(system, params, sol.displacement))
     assert stress.shape == (mesh.n_cells, 3)
     # uniform uniaxial stress: s_xx = 2e-3, s_yy = s_xy = 0 in every cell (measured to ~1e-7)
@@ -168,6 +169,6 @@ def test_refining_the_paper_cell_edges_helps_bending_only_slowly():
     errors = []
     for n in (1, 2, 4):
         system, params, tip = fhem_cantilever(4, "bem", n=n)
-        errors.append(tip(fhem_solve(system, params).displacement) / reference - 1.0)
+        errors.append(tip(solve_fhem_jit(system, params).displacement) / reference - 1.0)
     # measured: -96.0 %, -90.5 %, -79.7 % (-62.5 % with n = 8): the rotation error falls with n
     assert errors == pytest.approx([-0.960, -0.905, -0.797], abs=5e-3)

@@ -13,8 +13,7 @@ from jaxdem.elements.vem_hexagon import _centroid
 from jaxdem.errors import FloatingBodyError, InvalidGeometryError, InvalidParameterError, RigidBodyModeError
 from jaxdem.geometry.honeycomb import honeycomb_mesh, honeycomb_rectangle
 from jaxdem.models.fhem import fhem_params, fhem_system, traction_loads
-from jaxdem.solve.fhem_static import solve_fhem
-from helpers import cell_stress, fhem_solve
+from jaxdem.solve.fhem_static import cell_stress, solve_fhem, solve_fhem_jit
 
 
 def _faces(mesh):
@@ -247,4 +246,4 @@ def test_gravity_and_eigenstrain_are_absent_from_the_graph_when_not_given():
     loaded = fhem_params(system, 1.0, 0.25, body_force=[0.0, -1.0], eigenstrain=np.ones((mesh.n_cells, 3)))
     count = [len(jax.make_jaxpr(system.nodal_loads)(p).jaxpr.eqns) for p in (plain, loaded)]
     assert count[0] <= 3 < count[1]
-    assert fhem_solve(system, plain).displacement.shape == (mesh.edge_cell.size, 2)
+    assert solve_fhem_jit(system, plain).displacement.shape == (mesh.edge_cell.size, 2)

@@ -53,13 +53,11 @@ def test_incremental_run_writes_a_pvd_series_with_the_crack_map(tmp_path):
 
 
 def test_fhem_cells_read_back_as_polygons_with_stresses(tmp_path):
-    import equinox as eqx
-
-    from jaxdem.solve.fhem_static import solve_fhem
+    from jaxdem.solve.fhem_static import cell_stress, solve_fhem
 
     mesh, system, _, params = _tension_block("vem", nx=5)
     sol = solve_fhem(system, params)
-    stress = np.asarray(eqx.filter_jit(lambda s, p, u: s.cell_stress(p, u))(system, params, sol.displacement))
+    stress = np.asarray(cell_stress(system, params, sol.displacement))
     pvd = write_series([fhem_grid(mesh, sol.displacement, stress)], tmp_path, "fhem", times=[0.5])
     assert ET.parse(pvd).getroot().find("Collection/DataSet").attrib["timestep"] == "0.5"
     back = meshio.read(tmp_path / "fhem_0000.vtu")

@@ -25,7 +25,7 @@ import numpy as np
 from ..contact.bond import ContactState
 from .incremental import IncrementalResult, LoadPath
 
-_FIELDS = ("U", "force", "reaction", "intact", "converged", "iterations", "residual")
+FIELDS = ("U", "force", "reaction", "intact", "converged", "iterations", "residual")  # per increment
 
 
 def motion(path: LoadPath) -> np.ndarray:
@@ -81,9 +81,9 @@ def run_in_chunks(run, path: LoadPath, chunk: int, state: ContactState, stop_aft
     direction = motion(path)
     checkpoint = None if checkpoint is None else Path(checkpoint)
     saved = None if checkpoint is None else _load_checkpoint(checkpoint, fingerprint)
-    done = {k: [] for k in _FIELDS}
+    done = {k: [] for k in FIELDS}
     if saved is not None:
-        for k in _FIELDS:
+        for k in FIELDS:
             done[k].append(saved[k])
         state = ContactState(jnp.asarray(saved["kappa"]), jnp.asarray(saved["slip"]))
     resumed = len(done["U"][0]) if saved is not None else 0
@@ -105,7 +105,7 @@ def run_in_chunks(run, path: LoadPath, chunk: int, state: ContactState, stop_aft
             u_start = None if start == 0 else jnp.asarray(np.concatenate(done["U"])[-1])
             out = run(part, state, u_start, jnp.asarray(peak), jnp.asarray(direction))
             keep = min(chunk, steps - start)
-            for k in _FIELDS:
+            for k in FIELDS:
                 done[k].append(np.asarray(getattr(out, k))[:keep])
             state = out.state
             ok = done["converged"][-1]
@@ -119,9 +119,9 @@ def run_in_chunks(run, path: LoadPath, chunk: int, state: ContactState, stop_aft
     arrays = {k: np.concatenate(v) for k, v in done.items()}
     missing = steps - len(arrays["U"])
     if missing:  # not attempted: the last state, not converged
-        last = {k: arrays[k][-1:] for k in _FIELDS}
+        last = {k: arrays[k][-1:] for k in FIELDS}
         fill = dict(converged=np.zeros(1, bool), iterations=np.zeros(1, arrays["iterations"].dtype),
                     residual=np.full(1, np.inf))
-        for k in _FIELDS:
+        for k in FIELDS:
             arrays[k] = np.concatenate([arrays[k], np.repeat(fill.get(k, last[k]), missing, axis=0)])
     return IncrementalResult(state=ContactState(np.asarray(state.kappa), np.asarray(state.slip)), **arrays), resumed

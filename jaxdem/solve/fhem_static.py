@@ -62,6 +62,9 @@ def solve_fhem(system, params, method: str = "auto") -> FHEMSolution:
 
     check_fhem_supports(system)
     cause = "the assembly is singular: a mechanism between cells (kt_ratio = 0?) or too few prescribed DOFs"
-    return checked_run(lambda: _solve_fhem_jit(system, params, method), RESIDUAL_TOL[system.dtype], cause)
+    return checked_run(lambda: solve_fhem_jit(system, params, method), RESIDUAL_TOL[system.dtype], cause)
 
-_solve_fhem_jit = eqx.filter_jit(solve_fhem_static)
+# jitted, one compilation per structure: the solve (used by ``solve_fhem``, the studies and
+# benchmarks) and the mean cell stresses of a solution (``FHEMSystem.cell_stress``)
+solve_fhem_jit = eqx.filter_jit(solve_fhem_static)
+cell_stress = eqx.filter_jit(lambda system, params, U: system.cell_stress(params, U))

@@ -149,7 +149,7 @@ def solve(
         if (default_method() if method == "auto" else method) == "cg"
         else "the stiffness matrix is singular or too ill-conditioned (a mechanism the support checks did not catch)"
     )
-    return checked_run(lambda: _solve_jit(system, params, method, maxiter),
+    return checked_run(lambda: solve_static_jit(system, params, method, maxiter),
                        RESIDUAL_TOL[jnp.dtype(system.dtype).name], cause)
 
 
@@ -173,4 +173,5 @@ def checked_run(run, tol: float, cause: str):
     return sol
 
 
-_solve_jit = eqx.filter_jit(solve_static)
+# the jitted solve, one compilation per structure (used by ``solve``, the studies and benchmarks)
+solve_static_jit = eqx.filter_jit(solve_static)

@@ -17,14 +17,13 @@ from __future__ import annotations
 
 import time
 
-import equinox as eqx
 import jax
 import numpy as np
 
 from ..solve.cholesky import clear_cache
-from ..solve.fhem_static import solve_fhem_static
+from ..solve.fhem_static import solve_fhem_jit
 from ..solve.incremental import run_spfc
-from ..solve.static import solve_static
+from ..solve.static import solve_static_jit
 from .cases import affine_block, bonded_chain, gravity_column
 
 
@@ -44,17 +43,12 @@ def timed(fn, repeat: int = 3):
     return out, max(first - run, 0.0), run
 
 
-_fhem = eqx.filter_jit(solve_fhem_static)
-_spfc = eqx.filter_jit(solve_static)
-_run = eqx.filter_jit(run_spfc)
-
-
 def fhem_elements(rows=(4, 8, 16), elements=("vem", "bem"), repeat: int = 3) -> list[dict]:
     out = []
     for element in elements:
         for r in rows:
             system, params, error = gravity_column(element, r)
-            sol, compile_s, run_s = timed(lambda: _fhem(system, params), repeat)
+            sol, compile_s, run_s = timed(lambda: solve_fhem_jit(system, params), repeat)
             out.append(dict(method=f"FHEM {element.upper()}", label=f"{r} rows", dof=2 * system.n_nodes,
                             compile_s=compile_s, time=run_s, error=abs(error(sol.displacement))))
     return out
@@ -65,7 +59,7 @@ def spfc_solvers(sizes=(10, 20, 40), methods=("cholesky", "direct", "cg"), repea
     for method in methods:
         for n in sizes:
             system, params, error = affine_block(n)
-            sol, compile_s, run_s = timed(lambda: _spfc(system, params, method), repeat)
+            sol, compile_s, run_s = timed(lambda: solve_static_jit(system, params, method), repeat)
             out.append(dict(method=f"SPFC {method}", label=f"{n}x{n}", dof=system.n_dof, compile_s=compile_s,
                             time=run_s, error=max(error(sol.displacement), 1e-17)))
     return out
@@ -78,7 +72,7 @@ def smoothing_widths(widths=(0.0, 0.01, 0.1), steps=(25, 50, 100), bonds: int = 
         for n in steps:
             system, law, path, exact = bonded_chain(strengths, n, width)
             solver = "secant" if width == 0 else "newton"
-            result, compile_s, run_s = timed(lambda: _run(system, law, path, solver=solver), repeat)
+            result, compile_s, run_s = timed(lambda: run_spfc(system, law, path, solver=solver), repeat)
             strength = result.peak_reaction(-1, 0)
             out.append(dict(method="hard law (secant)" if width == 0 else f"smoothed w = {width:g}",
                             label=f"{n} inc", dof=system.n_dof, compile_s=compile_s, time=run_s,

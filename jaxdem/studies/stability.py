@@ -139,7 +139,7 @@ def solvers_float32(full: bool) -> list[Cell]:
     return cells
 
 
-def _broken_block(sign: float, tol_note: str):
+def _broken_block(sign: float):
     """The affine block under isotropic strain ``sign * 1e-3`` with every bond broken from
     the start (hard law, one increment): broken contacts still carry compression and
     keep the residual tension stiffness, so the affine field stays exact."""
@@ -165,19 +165,19 @@ def _broken_block(sign: float, tol_note: str):
 
 def broken_bonds(full: bool) -> list[Cell]:
     return [evaluate("all bonds broken", "isotropic compression (contacts closed)", "float64", 1e-8,
-                     _broken_block(-1.0, "")),
+                     _broken_block(-1.0)),
             evaluate("all bonds broken", "isotropic expansion (held by the residual stiffness)", "float64", 1e-6,
-                     _broken_block(1.0, ""))]
+                     _broken_block(1.0))]
 
 
 def _stiffness(kt_ratio=None, contrast=None):
     def run():
+        import equinox as eqx
+
         from ..solve import solve
         from .cases import affine_block
 
         system, params, error = affine_block(8)
-        import equinox as eqx
-
         if kt_ratio is not None:
             params = eqx.tree_at(lambda p: p.kt, params, params.kn * kt_ratio)
             return error(solve(system, params).displacement)
@@ -233,8 +233,6 @@ def _bad_spfc(kind: str):
 
 def _bad_fhem(kind: str):
     def run():
-        import numpy as np
-
         from ..geometry.honeycomb import honeycomb_rectangle
         from ..models.fhem import fhem_params, fhem_system
         from ..solve.fhem_static import solve_fhem
