@@ -14,7 +14,8 @@ scenes of increasing content, each compiled and timed in the same run:
 
 And the same for an FHEM plate with a hole (VEM cells): elastic, with gravity, with
 the interface law (one increment). Compile time (first call minus a warm call) and
-run time (median of warm calls) are separate; ratios are to the elastic scene.
+run time (median of warm calls, CHOLMOD's factor cache cleared before each, so every
+call factorises like the law runs do) are separate; ratios are to the elastic scene.
 
 Writes ``results/scene_pruning.json`` and ``results/scene_pruning.png``.
 Run: ``python benchmarks/bench_scene_pruning.py [--size 40]``.
@@ -25,17 +26,16 @@ from __future__ import annotations
 import argparse
 import json
 import tempfile
-import time
 from pathlib import Path
 
-import equinox as eqx
 import jax
 import numpy as np
 
 import jaxdem  # noqa: F401  (float64)
 from jaxdem.scene import load_scene
-from jaxdem.solve import solve_static
-from jaxdem.solve.fhem_static import solve_fhem_static
+from jaxdem.solve.fhem_static import solve_fhem_jit
+from jaxdem.solve.static import solve_static_jit
+from jaxdem.studies.error_time import timed
 
 HERE = Path(__file__).parent
 
@@ -79,29 +79,13 @@ traction = [0.0, 1.0e5]
 """
 
 
-def timed(fn, repeat=3):
-    t0 = time.perf_counter()
-    out = jax.block_until_ready(fn())
-    first = time.perf_counter() - t0
-    runs = []
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        out = jax.block_until_ready(fn())
-        runs.append(time.perf_counter() - t0)
-    run = float(np.median(runs))
-    return out, max(first - run, 0.0), run
-
-
 def compute(scene):
     """What ``jaxdem run`` compiles for the scene: the linear solve or the incremental run."""
     if scene.incremental:
         path = scene.path()
         return lambda: scene.run(path).U[-1]
-    solve = _fhem_solve if scene.model == "fhem" else _spfc_solve
+    solve = solve_fhem_jit if scene.model == "fhem" else solve_static_jit
     return lambda: solve(scene.system, scene.params).displacement
-
-
-_spfc_solve, _fhem_solve = eqx.filter_jit(solve_static), eqx.filter_jit(solve_fhem_static)
 
 
 def case(folder, name, text):
