@@ -8,9 +8,8 @@
   subset), or the Pareto plots of a report folder.
 - ``jaxdem report --out DIR [--full]``: the error-against-run-time studies and the
   stability matrix, as a Markdown report with tables and plots (:mod:`jaxdem.report`).
-- ``jaxdem demo [--out DIR]``: the shipped example (a seeded random polydisperse
-  packing compressed between platens): rebuilds the packing from its seed, checks
-  it against the shipped CSV, then runs it like ``jaxdem run``.
+- ``jaxdem demo [--out DIR]``: the shipped example (a random polydisperse packing,
+  shipped as data, compressed between platens), run like ``jaxdem run``.
 """
 
 from __future__ import annotations
@@ -22,6 +21,7 @@ from pathlib import Path
 
 DEMO_SEED = 7
 DEMO_DISKS = 600
+DEMO_CONTACT_TOL = 0.05  # the bond gap of demo_scene.toml
 
 SCENE_HELP = """A scene is a TOML file; `model = "spfc"` (default: disks, [packing], [springs],
 [[walls]], [[disks]]) or `model = "fhem"` ([mesh], [material], [[faces]]). Optional
@@ -31,25 +31,26 @@ What a scene leaves out is not computed. The schema is in the README ("Scenes").
 
 
 def demo_packing():
-    """The demo packing, built from its seed (600 disks, uniform radii 0.7-1.3 mm)."""
+    """How the shipped demo packing was built (600 disks, uniform radii 0.7-1.3 mm, seed 7).
+
+    The demo runs on the shipped CSV, not on this: random packings are chaotic in
+    round-off, so a rebuild on another CPU is another sample of the same material
+    (``tests/test_geometry.py`` compares their :func:`~jaxdem.geometry.packing_statistics`)."""
     from .geometry import random_packing, remove_floating
 
     packing = random_packing(DEMO_DISKS, fraction=0.82, aspect=1.5, dispersity=0.3, seed=DEMO_SEED)
-    return remove_floating(packing.scaled(1e-3), contact_tol=0.05, min_contacts=2)
+    return remove_floating(packing.scaled(1e-3), contact_tol=DEMO_CONTACT_TOL, min_contacts=2)
 
 
 def _demo(out: Path) -> str:
-    import numpy as np
-
-    from .geometry import read_csv
+    from .geometry import packing_statistics, read_csv
     from .runner import run_scene
 
     data = resources.files("jaxdem") / "data"
     with resources.as_file(data) as folder:
-        shipped = read_csv(folder / "demo_packing.csv")
-        built = demo_packing()
-        same = built.n == shipped.n and np.allclose(built.x, shipped.x, rtol=0, atol=1e-12) and np.allclose(built.r, shipped.r, rtol=0, atol=1e-12)
-        head = f"demo packing rebuilt from seed {DEMO_SEED}: {built.n} disks, identical to the shipped CSV: {same}"
+        stats = packing_statistics(read_csv(folder / "demo_packing.csv"), DEMO_CONTACT_TOL)
+        head = (f"demo packing (shipped data, demo_packing.csv): {stats['disks']} disks, area fraction "
+                f"{stats['fraction']:.3f}, mean coordination {stats['coordination']:.2f}")
         return head + "\n" + run_scene(folder / "demo_scene.toml", out)
 
 

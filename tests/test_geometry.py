@@ -1,12 +1,14 @@
 """Packings, readers and contact detection (host-side topology)."""
 
+from importlib import resources
+
 import numpy as np
 import pytest
 
 import jaxdem as jd
 from jaxdem.errors import EmptyPackingError, InvalidGeometryError, OverlapError
 from jaxdem.geometry import (
-    detect_contacts, random_packing, read_csv, read_yade, remove_floating, triangular_periodic_cell, write_csv,
+    detect_contacts, packing_statistics, random_packing, read_csv, read_yade, remove_floating, triangular_periodic_cell, write_csv,
 )
 
 
@@ -44,6 +46,44 @@ def test_random_packing_is_reproducible_dense_and_overlap_free():
     detect_contacts(a, overlap_tol=1e-9)  # no overlap beyond 1e-9 relative
     topo = detect_contacts(a, contact_tol=0.05)
     assert topo.coordination().mean() > 3.5
+
+
+def test_regenerated_demo_packing_has_the_shipped_statistics():
+    """A rebuild from the seed is another sample of the shipped packing's material (round-off
+    chaos: another CPU gave 587 disks where the shipped CSV has 593), so it is compared by its
+    statistics. Bounds: about 5 standard deviations over seeds 7-16 (measured: disks 590 +- 2.2,
+    fraction 0.809 +- 0.0025, coordination 4.017 +- 0.024, interior 4.24 +- 0.031, r_cv
+    0.171 +- 0.004); a rebuild on this CPU gave 592 disks."""
+    from scipy.stats import kstest
+
+    from jaxdem.cli import DEMO_CONTACT_TOL, demo_packing
+
+    shipped = packing_statistics(read_csv(resources.files("jaxdem") / "data" / "demo_packing.csv"), DEMO_CONTACT_TOL)
+    built = demo_packing()
+    again = packing_statistics(built, DEMO_CONTACT_TOL)
+    assert abs(again["disks"] - shipped["disks"]) <= 12
+    assert again["fraction"] == pytest.approx(shipped["fraction"], abs=0.012)
+    assert again["coordination"] == pytest.approx(shipped["coordination"], abs=0.12)
+    assert again["interior_coordination"] == pytest.approx(shipped["interior_coordination"], abs=0.16)
+    assert again["r_cv"] == pytest.approx(0.3 / np.sqrt(3.0), abs=0.02)  # uniform radii 1 +- 0.3
+    assert again["overlap"] <= 1e-9 and shipped["overlap"] <= 1e-9
+    assert 0.69e-3 <= again["r_min"] and again["r_max"] <= 1.31e-3
+    assert kstest(built.r, "uniform", args=(0.7e-3, 0.6e-3)).pvalue > 1e-3  # radii: uniform in [0.7, 1.3] mm
+
+
+def test_packing_minimiser_reaches_the_exact_minimum():
+    """The relaxation's own L-BFGS (no BLAS, the same bits on every CPU) on an
+    ill-conditioned convex quadratic (condition 1e4). Measured: the exact minimiser to
+    1.0e-8 relative (SciPy's L-BFGS-B, which it replaced, stops at 1.3e-6 there)."""
+    from jaxdem.geometry.random_packing import lbfgs
+
+    rng = np.random.default_rng(0)
+    q, _ = np.linalg.qr(rng.standard_normal((40, 40)))
+    a = q @ np.diag(np.logspace(0, 4, 40)) @ q.T
+    b = rng.standard_normal(40)
+    x = lbfgs(lambda x: (0.5 * x @ a @ x - b @ x, a @ x - b), np.zeros(40), gtol=1e-12, ftol=0.0)
+    exact = np.linalg.solve(a, b)
+    assert np.abs(x - exact).max() < 5e-8 * np.abs(exact).max()
 
 
 def test_lognormal_packing_and_jamming_limit():

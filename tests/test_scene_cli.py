@@ -68,7 +68,7 @@ def test_cli_solve_writes_csv_outputs(tmp_path, capsys):
 def test_demo_runs_on_shipped_data(tmp_path, capsys):
     assert main(["demo", "--out", str(tmp_path)]) == 0
     out = capsys.readouterr().out
-    assert "identical to the shipped CSV: True" in out
+    assert "demo packing (shipped data, demo_packing.csv): 593 disks" in out  # data, not a rebuild from a seed
     residual = float(out.split("equilibrium residual")[1].split()[0])
     assert residual < 1e-10
     balance = float(out.split("force balance |loads + reactions|")[1].split()[0])

@@ -4,7 +4,7 @@ Radii are drawn from a uniform or lognormal size distribution, scaled so that
 the disks fill the target packing fraction of a ``width x height`` box, placed at
 random at 60 % of their size, grown in stages (PFC's radius expansion) and pushed
 apart at each stage by minimising the harmonic overlap energy
-``E = sum_pairs max(0, r_i + r_j - d_ij)^2 / 2 + walls`` (L-BFGS, neighbour lists
+``E = sum_pairs max(0, r_i + r_j - d_ij)^2 / 2 + walls`` (:func:`lbfgs`, neighbour lists
 rebuilt between rounds). Whatever overlap survives the minimisation is removed by
 shrinking all radii by the largest remaining relative overlap, so the result has
 no overlap beyond ``1e-9`` relative. If the disks jam before the target (walls
@@ -12,13 +12,20 @@ lower the jamming fraction of small boxes), the growth is bisected to the
 jamming point; a jammed fraction more than 3 % below the target is an error. Contacts then come from
 :func:`detect_contacts` with a bond-gap tolerance (PFC's "bond gap"), and
 :func:`remove_floating` drops disks that would have fewer than ``min_contacts``
-bonds (rattlers). Same seed, same packing, on every machine.
+bonds (rattlers).
+
+Same seed, same packing with the same NumPy and CPU. The relaxation sums only by
+NumPy's pairwise and sequential reductions (no BLAS, whose order depends on the CPU's
+kernel), but a jammed packing is chaotic in round-off: a last-bit difference (another
+NumPy, compiler or ``sqrt``) grows into another arrangement. So a rebuild elsewhere is
+another sample of the same material: ship the packings that results depend on
+(``jaxdem/data``, ``calibration/examples``) and compare rebuilds by
+:func:`~jaxdem.geometry.packing_statistics`.
 """
 
 from __future__ import annotations
 
 import numpy as np
-from scipy.optimize import minimize
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
@@ -52,7 +59,8 @@ def random_packing(
       of ``log r``. Radii are then scaled so that their mean is 1 (times the
       jamming factor, at most 3 % below 1 in fraction, when the disks jam first).
     - `distribution`: ``"uniform"`` or ``"lognormal"``.
-    - `seed`: NumPy seed; the same seed gives the same packing.
+    - `seed`: NumPy seed; the same seed gives the same packing on the same CPU
+      (module docstring).
     - `rounds`: radius-growth stages (from 60 % to 100 % of the final radii).
 
     **Returns:** a :class:`Packing` inside the box.
@@ -120,13 +128,66 @@ def _relax(x, r, box, periodic, skin=0.5, max_rebuilds=50):
     n = x.shape[0]
     for _ in range(max_rebuilds):
         pairs = _pairs(x, (2.0 + skin) * r.max(), box, periodic)
-        res = minimize(_overlap_energy, x.ravel(), args=(r, pairs, box, periodic), jac=True, method="L-BFGS-B",
-                       options={"maxiter": 5000, "gtol": 1e-13, "ftol": 1e-18})
-        moved = np.linalg.norm(res.x.reshape(n, 2) - x, axis=1).max()
-        x = res.x.reshape(n, 2)
+        relaxed = lbfgs(lambda flat: _overlap_energy(flat, r, pairs, box, periodic), x.ravel()).reshape(n, 2)
+        moved = np.sqrt(((relaxed - x) ** 2).sum(axis=1)).max()
+        x = relaxed
         if moved < 0.5 * skin * r.max():
             return x
     raise InvalidGeometryError("random packing: overlap relaxation did not settle; lower the fraction")
+
+
+def _dot(a, b):
+    """``a . b`` by NumPy's pairwise summation: the same bits on every CPU (a BLAS dot
+    product's order depends on the CPU's kernel)."""
+    return np.sum(a * b)
+
+
+def lbfgs(fun, x, gtol=1e-13, max_iter=5000, memory=10, ftol=1e-18):
+    """Minimise ``fun(x) -> (f, grad)`` by L-BFGS with a backtracking line search (Armijo,
+    or Hager & Zhang's approximate Wolfe condition where ``f`` is down to round-off),
+    every reduction a :func:`_dot` (no BLAS), so that a packing comes out bit for bit the
+    same on any CPU with the same NumPy. Stops when ``max |grad| <= gtol``, when a step
+    lowers ``f`` by less than ``ftol * max(|f|, 1)`` or after ``max_iter`` steps."""
+    f, g = fun(x)
+    s_hist, y_hist, rho_hist = [], [], []
+    for _ in range(max_iter):
+        if np.abs(g).max() <= gtol:
+            break
+        q = g.copy()  # two-loop recursion
+        alphas = []
+        for s, y, rho in zip(reversed(s_hist), reversed(y_hist), reversed(rho_hist)):
+            a = rho * _dot(s, q)
+            alphas.append(a)
+            q -= a * y
+        q *= _dot(s_hist[-1], y_hist[-1]) / _dot(y_hist[-1], y_hist[-1]) if s_hist else 1.0 / np.abs(g).max()
+        for (s, y, rho), a in zip(zip(s_hist, y_hist, rho_hist), reversed(alphas)):
+            q += (a - rho * _dot(y, q)) * s
+        direction = -q
+        slope = _dot(g, direction)
+        if slope >= 0.0:  # not a descent direction: restart from steepest descent
+            s_hist, y_hist, rho_hist = [], [], []
+            direction, slope = -g / np.abs(g).max(), -_dot(g, g) / np.abs(g).max()
+        step = 1.0
+        for _ in range(40):
+            x_new = x + step * direction
+            f_new, g_new = fun(x_new)
+            armijo = f_new <= f + 1e-4 * step * slope
+            if armijo or (f_new <= f + 1e-8 * abs(f) and 0.9 * slope <= _dot(g_new, direction) <= -0.8 * slope):
+                break  # Armijo, or approximate Wolfe (Hager & Zhang): f is at round-off, the slope informs
+            step *= 0.5
+        else:
+            break
+        s, y = x_new - x, g_new - g
+        sy = _dot(s, y)
+        if sy > 1e-300:
+            s_hist.append(s), y_hist.append(y), rho_hist.append(1.0 / sy)
+            if len(s_hist) > memory:
+                del s_hist[0], y_hist[0], rho_hist[0]
+        done = armijo and f - f_new <= ftol * max(abs(f), 1.0)
+        x, f, g = x_new, f_new, g_new
+        if done:
+            break
+    return x
 
 
 def _pairs(x, reach, box, periodic):
@@ -141,20 +202,22 @@ def _separation(x, pairs, box, periodic):
 
 
 def _overlap_energy(flat, r, pairs, box, periodic):
+    """The harmonic overlap energy and its gradient; every sum a pairwise or sequential
+    NumPy reduction (:func:`_dot`, ``bincount``), never BLAS."""
     x = flat.reshape(-1, 2)
+    n = x.shape[0]
     d = _separation(x, pairs, box, periodic)
-    dist = np.linalg.norm(d, axis=1)
+    dist = np.sqrt((d**2).sum(axis=1))
     over = np.maximum(0.0, r[pairs[:, 0]] + r[pairs[:, 1]] - dist)
-    grad = np.zeros_like(x)
     f = (over / np.maximum(dist, 1e-300))[:, None] * d
-    np.add.at(grad, pairs[:, 0], f)
-    np.add.at(grad, pairs[:, 1], -f)
+    grad = np.stack([np.bincount(pairs[:, 0], f[:, k], n) - np.bincount(pairs[:, 1], f[:, k], n) for k in (0, 1)],
+                    axis=1)
     if periodic:
-        return 0.5 * over @ over, grad.ravel()
+        return 0.5 * _dot(over, over), grad.ravel()
     lo = np.maximum(0.0, r[:, None] - x)
     hi = np.maximum(0.0, x + r[:, None] - box)
     grad += -lo + hi
-    energy = 0.5 * (over @ over + (lo**2).sum() + (hi**2).sum())
+    energy = 0.5 * (_dot(over, over) + _dot(lo, lo) + _dot(hi, hi))
     return energy, grad.ravel()
 
 
