@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 
 import jaxdem as jd
@@ -37,10 +39,26 @@ def lattice_with_platens(nx=6, ny=5, radius=1.0, rotations=True, fixed=None):
     return packing, topo, jd.spfc_system(topo, rotations=rotations, fixed=fixed)
 
 
+DATA = Path(__file__).parent / "data"
+
+
+def shipped_packing(name):
+    """A random packing the tests use, shipped as ``tests/data/NAME.csv``: random packings
+    are chaotic in round-off, so a rebuild from its seed on another CPU would be other
+    disks (``tests/data/make_packings.py`` rebuilds them)."""
+    return jd.geometry.read_csv(DATA / f"{name}.csv")
+
+
+def shipped_cell(name):
+    """``(packing, cell)``: a shipped random periodic cell (``tests/data/NAME.npz``)."""
+    specimen = jd.geometry.load_specimen(DATA / f"{name}.npz")
+    return specimen.packing, specimen.cell
+
+
 def random_with_platens(n=120, seed=3, contact_tol=0.05, rotations=True):
-    """A seeded random packing (rattlers removed) between two platens."""
-    packing = jd.geometry.random_packing(n, fraction=0.80, seed=seed)
-    packing = jd.geometry.remove_floating(packing, contact_tol=contact_tol, min_contacts=2)
+    """The random packing of ``n`` disks and ``seed`` (rattlers removed; shipped,
+    :func:`shipped_packing`) between two platens."""
+    packing = shipped_packing(f"walls-n{n}-seed{seed}")
     walls = [jd.platen(packing, "bottom"), jd.platen(packing, "top")]
     topo = jd.detect_contacts(packing, walls, contact_tol=contact_tol)
     return packing, topo, jd.spfc_system(topo, rotations=rotations)

@@ -23,6 +23,7 @@ from jaxdem.random_fields import CorrelatedNormal, LogNormal, Weibull, sample
 from jaxdem.solve.sequential import sequentially_linear
 from jaxdem.strength_statistics import (daniels_bundle, size_effect_fit, summary, weakest_link,
                                         weibull_fit)
+from helpers import shipped_packing
 from strength_cases import bundle, chain
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -353,7 +354,7 @@ def test_random_packing_ensemble_runs_in_one_compiled_study():
     (1e-12). A correlated field is factorised per realisation at its packing's points."""
     from calibration.strength_study import ensemble_realisation, specimen_ensemble
 
-    packings = [jd.geometry.random_disc(80, seed=s, bond_gap=0.15) for s in range(6)]
+    packings = [shipped_packing(f"disc-n80-gap0.15-seed{s}") for s in range(6)]
     assert len({p.n for p in packings}) > 1
     ensemble = specimen_ensemble(packings, "brazilian", bond_gap=0.15, steps=24)
     assert ensemble.system.pattern.rows.shape[0] == 6
@@ -371,13 +372,16 @@ def test_random_packing_ensemble_runs_in_one_compiled_study():
 
 
 def test_a_packing_with_a_mechanism_is_named():
-    """At bond gap 0.05 the random disc of seed 1 holds a cluster that can move without
-    straining a spring: the ensemble names the packing instead of returning NaN."""
+    """A disc with one disk hanging off its rim by a single bond (a mechanism: the disk
+    turns about its neighbour): the ensemble names the packing instead of returning NaN.
+    Built from the lattice, not a random packing: a seed gives other disks on another CPU."""
     from calibration.strength_study import specimen_ensemble
 
-    packings = [jd.geometry.random_disc(80, seed=s, bond_gap=0.05) for s in (0, 1)]
+    disc = jd.geometry.lattice_disc(8)
+    rim = int(np.argmax(disc.x[:, 0]))
+    hanging = jd.geometry.Packing(np.vstack([disc.x, disc.x[rim] + [2.0, 0.0]]), np.append(disc.r, 1.0))
     with pytest.raises(jd.errors.JaxdemError, match="packing 1"):
-        specimen_ensemble(packings, "brazilian", bond_gap=0.05, steps=4)
+        specimen_ensemble([disc, hanging], "brazilian", bond_gap=1e-6, steps=4)
 
 
 def test_ghost_padding_keeps_the_solution():
@@ -386,7 +390,7 @@ def test_ghost_padding_keeps_the_solution():
     entries."""
     from calibration.virtual_lab import glued_platens
 
-    packing = jd.geometry.random_disc(60, seed=2, bond_gap=0.15)
+    packing = jd.geometry.lattice_disc(9)
     n_contacts = jd.detect_contacts(packing, contact_tol=0.15).n_contacts
     results = []
     for capacity in (None, (packing.n + 6, n_contacts + 9)):

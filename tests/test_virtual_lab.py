@@ -12,7 +12,8 @@ from calibration import Parameter, ParameterSet, fit
 from calibration.virtual_lab import (
     biaxial_test, brazilian_test, first_crack_bts, periodic_elastic_test, uniaxial_test,
 )
-from jaxdem.geometry import random_disc, random_periodic_cell, random_specimen, remove_floating
+from helpers import shipped_cell, shipped_packing
+from jaxdem.geometry import random_periodic_cell, remove_floating
 from jaxdem.models.homogenize import lattice_moduli
 
 
@@ -38,8 +39,8 @@ def test_uniaxial_lattice_modulus():
 
 @pytest.fixture(scope="module")
 def random_tests():
-    ucs = uniaxial_test(random_specimen(60, seed=2)).locate(1.0, 0.35, 1e-3, 2e-3, 0.5)
-    bts = brazilian_test(random_disc(60, seed=2)).locate(1.0, 0.35, 1e-3, 2e-3, 0.5)
+    ucs = uniaxial_test(shipped_packing("specimen-n60-gap0.05-seed2")).locate(1.0, 0.35, 1e-3, 2e-3, 0.5)
+    bts = brazilian_test(shipped_packing("disc-n60-gap0.05-seed2")).locate(1.0, 0.35, 1e-3, 2e-3, 0.5)
     return ucs, bts
 
 
@@ -87,7 +88,7 @@ def test_random_periodic_cell_is_overlap_free_reproducible_and_checked():
 
 
 def test_fit_of_a_random_packing_to_lab_E_and_nu():
-    packing, cell = random_periodic_cell(200, seed=1)
+    packing, cell = shipped_cell("cell-n200-seed1")
     packing = remove_floating(packing, 0.05, 3, cell=cell)
     elastic = periodic_elastic_test(jd.detect_contacts(packing, cell=cell, contact_tol=0.05))
     target = jnp.array([69e9, 0.26])  # Lac du Bonnet granite, plane stress, unit thickness

@@ -1,0 +1,176 @@
+"""Specimens of one bonded-disk material: every specimen cut from a periodic packing.
+
+A bonded-particle material is a packing procedure as much as a set of bond values.
+Specimens relaxed against walls are two materials, a dense core and a loose,
+anisotropic skin at every wall, and an opening cut by whole disks leaves a soft,
+low-coordination rim (DESIGN.md, section 7). So every specimen of a material here is
+cut from a packing that had no walls: :func:`~jaxdem.geometry.random_periodic_cell`
+(same fraction, dispersity and generator), cut by disk *centres*, then cleaned of disks
+with fewer than ``min_bonds`` bonds (gaps up to ``bond_gap`` mean radii). Its interior
+is then the periodic cell's material, up to the cut.
+
+A :class:`Specimen` is the disks and the cut:
+
+- ``kind``: ``"cell"`` (the periodic packing itself; ``box`` is the cell),
+  ``"rectangle"`` (``box`` = the cut lines; for uniaxial and biaxial tests),
+  ``"disc"`` (a Brazilian disc of ``radius`` centred at the origin, cut flat at
+  ``y = box[1], box[3]``), ``"tunnel"`` (a rectangle with a circular opening of
+  ``radius`` at ``centre``);
+- ``box``: ``(xmin, ymin, xmax, ymax)``: the cut lines. Platens are glued to the disks
+  that a face line cuts (``jaxdem``'s glued platens), so there is no wall contact and no
+  gap to a platen;
+- ``recipe``: how it was made (a dict of the generator's arguments), saved with it so
+  that a shipped specimen is checked against the material that asks for it.
+
+Lengths are in mean disk radii until :meth:`Specimen.scaled`. Random packings are
+chaotic in round-off, so results that depend on a specimen ship it (:meth:`Specimen.save`,
+:func:`load_specimen`) rather than rebuild it on another CPU.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import InvalidGeometryError
+from .packing import Packing
+from .random_packing import random_periodic_cell, remove_floating
+
+KINDS = ("cell", "rectangle", "disc", "tunnel")
+DISPERSITY = 0.3  # uniform radii 1 +- 0.3 (the materials' default)
+GRIP = 1.0  # a platen grips the disks that end within this many mean radii of its cut line
+
+
+@dataclass(frozen=True)
+class Specimen:
+    """Disks cut from a periodic packing (module docstring).
+
+    **Arguments:**
+
+    - `packing`: the disks.
+    - `kind`: one of ``"cell"``, ``"rectangle"``, ``"disc"``, ``"tunnel"``.
+    - `box`: ``(xmin, ymin, xmax, ymax)``, the cut lines (the periodic cell for ``"cell"``).
+    - `radius`: the disc's radius, or the tunnel's opening radius (else 0).
+    - `centre`: the opening's centre (tunnels), else the box centre.
+    - `recipe`: the generator's arguments (saved with the specimen).
+    """
+
+    packing: Packing
+    kind: str
+    box: tuple[float, float, float, float]
+    radius: float = 0.0
+    centre: tuple[float, float] | None = None
+    recipe: dict = field(default_factory=dict, compare=False)
+
+    def __post_init__(self):
+        if self.kind not in KINDS:
+            raise InvalidGeometryError(f"unknown specimen kind {self.kind!r}; use one of {KINDS}")
+        box = tuple(float(b) for b in self.box)
+        if len(box) != 4 or not (box[0] < box[2] and box[1] < box[3]):
+            raise InvalidGeometryError(f"specimen box must be (xmin, ymin, xmax, ymax) with min < max, got {box}")
+        object.__setattr__(self, "box", box)
+        centre = self.centre if self.centre is not None else (0.5 * (box[0] + box[2]), 0.5 * (box[1] + box[3]))
+        object.__setattr__(self, "centre", tuple(float(c) for c in centre))
+
+    @property
+    def cell(self) -> np.ndarray | None:
+        """The periodic cell ``(Lx, Ly)`` of a ``"cell"`` specimen, else ``None``."""
+        return np.array([self.box[2] - self.box[0], self.box[3] - self.box[1]]) if self.kind == "cell" else None
+
+    @property
+    def width(self) -> float:
+        return self.box[2] - self.box[0]
+
+    @property
+    def height(self) -> float:
+        return self.box[3] - self.box[1]
+
+    def faces(self, grip: float = GRIP) -> tuple[np.ndarray, ...]:
+        """Indices of the disks on the bottom, top, left and right faces: those that the cut
+        line cuts or that end within ``grip`` mean radii inside it (the platen grips the
+        ground end face: about two disks per mean diameter of face, as many as a face
+        relaxed against a wall holds, instead of the one that the line alone cuts)."""
+        x, r = self.packing.x, self.packing.r
+        reach = r + grip * r.mean()
+        lo, hi = np.array(self.box[:2]), np.array(self.box[2:])
+        return (np.flatnonzero(x[:, 1] - reach < lo[1]), np.flatnonzero(x[:, 1] + reach > hi[1]),
+                np.flatnonzero(x[:, 0] - reach < lo[0]), np.flatnonzero(x[:, 0] + reach > hi[0]))
+
+    def scaled(self, factor: float) -> "Specimen":
+        """The specimen with every length multiplied by ``factor``."""
+        return Specimen(self.packing.scaled(factor), self.kind, tuple(factor * b for b in self.box),
+                        factor * self.radius, tuple(factor * c for c in self.centre), dict(self.recipe))
+
+    def save(self, path: str | Path) -> None:
+        """Write the specimen as ``.npz`` (centres, radii, cut and recipe; exact bits)."""
+        np.savez(Path(path), x=self.packing.x, r=self.packing.r, box=np.array(self.box),
+                 radius=self.radius, centre=np.array(self.centre), kind=self.kind,
+                 recipe=json.dumps(self.recipe, sort_keys=True))
+
+
+def load_specimen(path: str | Path) -> Specimen:
+    """Read a :class:`Specimen` written by :meth:`Specimen.save`."""
+    path = Path(path)
+    try:
+        with np.load(path) as data:
+            return Specimen(Packing(data["x"], data["r"]), str(data["kind"]), tuple(data["box"]),
+                            float(data["radius"]), tuple(data["centre"]), json.loads(str(data["recipe"])))
+    except (OSError, KeyError, ValueError) as err:
+        raise InvalidGeometryError(f"{path}: not a saved specimen ({err})") from None
+
+
+def cell_specimen(n: int, bond_gap: float, seed: int = 0, fraction: float = 0.82, min_bonds: int = 3) -> Specimen:
+    """The periodic packing of ``n`` disks itself (square cell), disks with fewer than
+    ``min_bonds`` bonds removed (3: a disk on 2 bonds is not held in the plane): the
+    material's periodic cell for homogenised E and nu."""
+    packing, cell = random_periodic_cell(n, fraction, dispersity=DISPERSITY, seed=seed)
+    held = remove_floating(packing, bond_gap, min_bonds, cell=cell)
+    recipe = dict(kind="cell", n=n, bond_gap=bond_gap, seed=seed, fraction=fraction, min_bonds=min_bonds)
+    return Specimen(held, "cell", (0.0, 0.0, *cell), recipe=recipe)
+
+
+def rectangle_specimen(n: int, bond_gap: float, aspect: float = 2.0, seed: int = 0, fraction: float = 0.82,
+                       min_bonds: int = 2) -> Specimen:
+    """A ``W x aspect W`` rectangle: a periodic packing of ``n`` disks in that box,
+    unwrapped (every centre inside it), the disks the box lines cut kept whole; disks
+    with fewer than ``min_bonds`` bonds removed."""
+    packing, cell = random_periodic_cell(n, fraction, aspect=aspect, dispersity=DISPERSITY, seed=seed)
+    kept = remove_floating(packing, bond_gap, min_bonds)
+    recipe = dict(kind="rectangle", n=n, bond_gap=bond_gap, aspect=aspect, seed=seed, fraction=fraction,
+                  min_bonds=min_bonds)
+    return Specimen(kept, "rectangle", (0.0, 0.0, *cell), recipe=recipe)
+
+
+def disc_specimen(n: int, bond_gap: float, flat: float = 0.35, seed: int = 0, fraction: float = 0.82,
+                  min_bonds: int = 2) -> Specimen:
+    """A Brazilian disc of about ``n`` disks centred at the origin: the centres of a square
+    periodic packing that lie inside the circle of radius ``R`` and between the flats
+    ``|y| <= R cos(flat)`` (where the surface makes the angle ``flat`` with the vertical),
+    disks with fewer than ``min_bonds`` bonds removed. The platens are glued to the disks
+    the flats cut."""
+    area = np.pi - 2.0 * (flat - np.sin(flat) * np.cos(flat))  # of the flattened disc, in R^2
+    box_n = int(round(n * 4.0 / area))
+    packing, cell = random_periodic_cell(box_n, fraction, dispersity=DISPERSITY, seed=seed)
+    radius, h = 0.5 * cell[0], 0.5 * cell[0] * np.cos(flat)
+    x = packing.x - 0.5 * cell
+    keep = (np.linalg.norm(x, axis=1) <= radius) & (np.abs(x[:, 1]) <= h)
+    kept = remove_floating(Packing(x[keep], packing.r[keep]), bond_gap, min_bonds)
+    recipe = dict(kind="disc", n=n, bond_gap=bond_gap, flat=flat, seed=seed, fraction=fraction, min_bonds=min_bonds)
+    return Specimen(kept, "disc", (-radius, -h, radius, h), radius=radius, centre=(0.0, 0.0), recipe=recipe)
+
+
+def tunnel_specimen(n: int, hole: float, bond_gap: float, seed: int = 0, fraction: float = 0.82,
+                    min_bonds: int = 2) -> Specimen:
+    """A square block of about ``n`` disks (before the cut) with a circular opening of
+    radius ``hole`` times the block's side at its centre: the centres of a square periodic
+    packing outside the opening, disks with fewer than ``min_bonds`` bonds removed."""
+    packing, cell = random_periodic_cell(n, fraction, dispersity=DISPERSITY, seed=seed)
+    centre = 0.5 * cell
+    keep = np.linalg.norm(packing.x - centre, axis=1) >= hole * cell[0]
+    kept = remove_floating(packing.subset(keep), bond_gap, min_bonds)
+    recipe = dict(kind="tunnel", n=n, hole=hole, bond_gap=bond_gap, seed=seed, fraction=fraction,
+                  min_bonds=min_bonds)
+    return Specimen(kept, "tunnel", (0.0, 0.0, *cell), radius=hole * cell[0], centre=tuple(centre), recipe=recipe)
