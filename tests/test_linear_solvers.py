@@ -73,3 +73,35 @@ def test_vmap_over_matrices_and_right_hand_sides(method):
     looped = jnp.stack([linear_solve(pattern, v, b, method) for v, b in zip(batch_v, batch_b)])
     assert relative_error(batched, looped) < 1e-10
     assert relative_error(pattern.matvec(batch_v[1], batched[1]), batch_b[1]) < 1e-10
+
+
+SIDE_BY_SIDE = """
+import jax, jax.numpy as jnp, numpy as np
+jax.config.update("jax_enable_x64", True)
+import jaxdem as jd
+from calibration.material import Material
+cells = [Material().periodic_cell(seed)[0] for seed in range(8)]
+def mean(x):
+    return jnp.mean(jnp.stack([jnp.stack(jd.periodic_moduli(c, x[0], x[1])[:2]) for c in cells]), axis=0)
+x = jnp.array([8.7e10, 3e10])
+jacobian = jax.jit(lambda x: jax.vmap(jax.vjp(mean, x)[1])(jnp.eye(2))[0])(x)
+for k in range(2):
+    h = 1e-6 * x[k]
+    fd = (mean(x.at[k].add(h)) - mean(x.at[k].add(-h))) / (2 * h)
+    assert np.allclose(jacobian[:, k], fd, rtol=1e-6), (jacobian, fd)
+print("ok")
+"""
+
+
+def test_independent_cholesky_solves_in_one_program_do_not_deadlock():
+    """The Jacobian of the mean moduli of eight periodic cells (the main job's elastic
+    ensemble) in one jitted program: XLA runs the eight CHOLMOD callbacks on several
+    threads at once. A callback that touched a JAX array while holding the solver lock
+    deadlocked there (measured: no answer in 150 s; now 18 s, the Jacobian matching
+    central differences to 1e-6). Run in a subprocess, so that a hang fails this test
+    instead of stalling the suite."""
+    import subprocess
+    import sys
+
+    done = subprocess.run([sys.executable, "-c", SIDE_BY_SIDE], capture_output=True, text=True, timeout=240)
+    assert done.returncode == 0 and done.stdout.strip().endswith("ok"), done.stderr[-2000:]

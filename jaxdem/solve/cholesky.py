@@ -96,7 +96,13 @@ def _solve_columns(rows, cols, values, b):
 def _host_solve(rows, cols, values, rhs):
     """Host side of :func:`cholesky_solve`. Under ``vmap`` (``expand_dims``) the arguments
     carry leading batch axes (size 1 where unbatched): right-hand sides that share one
-    matrix are solved together as columns, others one matrix at a time."""
+    matrix are solved together as columns, others one matrix at a time.
+
+    The arguments become NumPy arrays before the lock is taken: XLA runs independent
+    callbacks of one program (several assemblies solved side by side) on its own threads,
+    and a JAX operation on a callback argument while another callback waits for the lock
+    would wait for a thread that never comes (a deadlock)."""
+    rows, cols, values, rhs = (np.asarray(a) for a in (rows, cols, values, rhs))
     with _lock:
         return _solve_batch(rows, cols, values, rhs)
 
