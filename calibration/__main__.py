@@ -9,7 +9,11 @@ an FHEM scaled model; a killed run resumes each stage from its checkpoint in ``D
 
 ``python -m calibration study --out DIR [--specimen tension|brazilian] [--sizes 6,10,16,24]
 [--modulus M] [--n N] [--devices all]``: the Monte Carlo size-effect study
-(:mod:`calibration.size_effect`); a killed study resumes from ``DIR/store``."""
+(:mod:`calibration.size_effect`); a killed study resumes from ``DIR/store``.
+
+``python -m calibration rve --out DIR [--small]``: the representative-size study
+(:mod:`calibration.rve`): E, nu, UCS and BTS of the main job's material against specimen
+size, mean +- std over its packings; a killed run resumes from ``DIR/rve_store.json``."""
 
 from __future__ import annotations
 
@@ -43,7 +47,12 @@ def main(argv=None) -> int:
     study.add_argument("--correlation", type=float, default=None, help="correlation length of the strength field")
     study.add_argument("--devices", choices=("one", "all"), default="one",
                        help="shard the realisations over all JAX devices")
+    rve = sub.add_parser("rve", help="E, nu, UCS and BTS against specimen size over packings (representative sizes)")
+    rve.add_argument("--out", type=Path, default=Path("out/rve"))
+    rve.add_argument("--small", action="store_true", help="two sizes per property, two packings (as in the tests)")
     args = parser.parse_args(argv)
+    if args.command == "rve":
+        return _rve(args)
     if args.command == "demo":
         return _demo(args)
     if args.command == "study":
@@ -85,6 +94,19 @@ def _demo(args) -> int:
     print((args.out / "report.md").read_text())
     print(f"wrote {args.out}/report.md, result.json, gauges.png, strength.png, history.png")
     return 0  # done; report.md says which targets the material cannot reach
+
+
+def _rve(args) -> int:
+    from .material import Material
+    from .rve import CELL_SIZES, STRENGTH_SIZES, run_rve
+
+    if args.small:
+        run_rve(args.out, Material(seeds=(0, 1)), cell_sizes=(100, 300), strength_sizes=(60, 120))
+    else:
+        run_rve(args.out, Material(), CELL_SIZES, STRENGTH_SIZES)
+    print((args.out / "rve.md").read_text())
+    print(f"wrote {args.out}/rve.md, rve.json, rve.png")
+    return 0
 
 
 def _study(args) -> int:

@@ -1,22 +1,30 @@
-"""The main job, end to end: SPFC springs and bond strengths of a granite from lab data.
+"""The main job, end to end: SPFC springs and bond strengths of a granite from lab data,
+then a prediction of the scaled model with them.
 
 ``python -m calibration demo --out DIR`` reads ``calibration/examples/granite/lab.toml``:
 Lac du Bonnet granite (E = 69 GPa, nu = 0.26, UCS = 200 MPa, BTS = 9 MPa) and the gauge
 record of a scaled tunnel model (:mod:`calibration.scaled_model`) that the FHEM produced
 from E and nu alone (``make_lab.py`` next to it regenerates it). One bonded-disk
-material (:class:`Material`: random polydisperse disks of one mean radius, the same
-packing procedure and bond gap everywhere) is then calibrated in three stages, each a
-Levenberg-Marquardt fit with its own report:
+material (:class:`~calibration.material.Material`: one packing procedure, one bond gap,
+every specimen cut from periodic packings and shipped as data) is calibrated on the lab
+tests and then asked to predict the scaled model:
 
-1. ``scaled_model``: ``k_n, k_t`` so that the SPFC scaled model reads the lab's gauges;
-2. ``elastic``: ``k_n, k_t`` so that a periodic cell of the material has the lab's E and
-   nu (the homogenisation route; its springs are compared with stage 1's);
-3. ``strength``: bond ``N+, c`` (springs of stage 2, friction fixed) so that the virtual
-   uniaxial and Brazilian tests give the lab's UCS and BTS.
+1. ``elastic``: ``k_n, k_t`` so that the *mean* E and nu over an ensemble of periodic
+   cells (one per packing seed) are the lab's;
+2. ``strength``: bond ``N+, c`` (springs of stage 1, friction fixed) so that the *mean*
+   UCS and BTS over ensembles of rectangles and discs are the lab's
+   (:class:`~calibration.virtual_lab.PlatenEnsemble`: one compiled program per ensemble,
+   the gradient that of the mean);
+3. ``prediction``: the scaled model's twins (an ensemble per resolution) with the stage-1
+   springs, gauge by gauge against the lab record, with the ensemble's spread;
+4. ``scaled_model``: the cross-check: ``k_n, k_t`` fitted to the gauges directly (mean of
+   the coarsest twins), compared with stage 1's.
 
-It writes ``report.md`` (all tables), ``result.json``, ``gauges.png`` (lab and
-calibrated model per gauge), ``strength.png`` (the virtual tests at the fitted values)
-and ``history.png`` (loss per stage), and prints the summary table.
+The fits weigh each target by its lab uncertainty and the ensemble's standard error
+together, so the reported parameter uncertainties include the packing scatter. It writes
+``report.md`` (all tables), ``result.json``, ``gauges.png`` (lab and prediction per
+gauge), ``strength.png`` (the virtual tests at the fitted values) and ``history.png``
+(loss per stage), and prints the report.
 """
 
 from __future__ import annotations
@@ -24,65 +32,27 @@ from __future__ import annotations
 import hashlib
 import json
 import time
-from dataclasses import dataclass
 from pathlib import Path
 
 import jax.numpy as jnp
 import numpy as np
 
-import jaxdem as jd
-
 from .fit import fit
 from .labdata import LabDataError, load_lab
+from .material import RATIO_SCAN, Material, mean_and_spread, specimen, specimen_statistics
 from .parameters import Parameter, ParameterSet
-from .scaled_model import GAUGES, Tunnel, spfc_tunnel
-from .virtual_lab import brazilian_test, periodic_elastic_test, uniaxial_test
+from .scaled_model import GAUGES, Tunnel, spfc_tunnel, tunnel_twin
+from .virtual_lab import PlatenEnsemble, brazilian_test, periodic_elastic_test, uniaxial_test
 
 LAB = Path(__file__).parent / "examples" / "granite" / "lab.toml"
 RELOCATIONS = 3  # strength fits, each on platen paths located at the previous fit's bonds
-RATIO_SCAN = (0.1, 0.2, 0.35, 0.5, 0.7, 1.0, 1.5, 2.5)  # N+ / c tried for the start of the strength fit
-STALL = 1e-3  # strength fits stop when five steps gain less than this: their peaks are resolved to ~1 %
-
-
-@dataclass(frozen=True)
-class Material:
-    """The bonded-disk material: disks of ``mean_radius`` (m), uniform radii +-30 %, packed
-    to jamming, bonded across gaps up to ``bond_gap`` mean radii, friction ``tan_phi``;
-    ``cell``, ``specimen`` and ``disc`` are the disk counts of the virtual tests, packed
-    to ``fraction`` between walls (small boxes jam lower); ``ratios``: the ``N+ / c``
-    scanned for the start of the strength fit (:func:`fit_strengths`)."""
-
-    mean_radius: float = 5e-3
-    bond_gap: float = 0.15
-    tan_phi: float = 0.5
-    width: float = 0.05
-    seed: int = 0
-    cell: int = 300
-    specimen: int = 120
-    disc: int = 100
-    fraction: float = 0.80
-    ratios: tuple = RATIO_SCAN
-
-    def periodic_cell(self):
-        from jaxdem.geometry import random_periodic_cell, remove_floating
-
-        packing, cell = random_periodic_cell(self.cell, seed=self.seed)
-        packing = remove_floating(packing, self.bond_gap, 3, cell=cell)
-        return jd.detect_contacts(packing, cell=cell, contact_tol=self.bond_gap)
-
-    def strength_tests(self):
-        from jaxdem.geometry import random_disc, random_specimen
-
-        options = dict(width=self.width, bond_gap=self.bond_gap)
-        specimen = random_specimen(self.specimen, bond_gap=self.bond_gap, seed=self.seed,
-                                   fraction=self.fraction).scaled(self.mean_radius)
-        disc = random_disc(self.disc, bond_gap=self.bond_gap, seed=self.seed, fraction=self.fraction).scaled(
-            self.mean_radius)
-        return uniaxial_test(specimen, **options), brazilian_test(disc, **options)
+STALL = 1e-2  # strength fits stop when five steps gain less than this: their peaks are resolved to ~1 %
+STRENGTH_STEPS = 10  # LM steps per strength fit (an ensemble step costs ~50 s at 120 disks, 8 packings)
+PREDICTION_GOAL = 0.05  # a gauge is predicted when the ensemble mean is within this of the lab
 
 
 # smaller virtual tests, for the test suite and ``--small``
-SMALL = Material(cell=150, specimen=40, disc=40, fraction=0.76, ratios=(0.3, 1.0))
+SMALL = Material(cell=150, specimen=40, disc=40, seeds=(0, 1), ratios=(0.3, 1.0), twins=(8e-3,), resolution=0.03)
 
 
 def _find(tests, kind, keys):
@@ -102,14 +72,24 @@ def _stage(name, residuals, parameters, targets, out, max_steps, key, stall=1e-1
     return {"name": name, "result": result, "targets": targets, "seconds": time.perf_counter() - start}
 
 
+def _with_ensemble_error(sigma_lab, samples):
+    """The fit's weights: the lab uncertainty and the ensemble mean's standard error
+    (``samples``: ``(K, m)``) added in quadrature."""
+    samples = np.asarray(samples)
+    se = samples.std(axis=0, ddof=1) / np.sqrt(samples.shape[0]) if samples.shape[0] > 1 else 0.0
+    return jnp.sqrt(jnp.asarray(sigma_lab) ** 2 + se**2)
+
+
 def run_main_job(out, lab=LAB, material: Material = Material(), tunnel: Tunnel | None = None,
-                 max_steps: int = 30) -> dict:
-    """Run the three stages (module docstring) and write the outputs to ``out``.
+                 max_steps: int = 30, strength_steps: int = STRENGTH_STEPS) -> dict:
+    """Run the stages (module docstring) and write the outputs to ``out``: at most
+    ``max_steps`` LM steps per elastic and gauge fit, ``strength_steps`` per strength fit.
     A killed run restarts each stage from its checkpoint. Returns ``{stage: dict}``."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     tests = load_lab(lab)
-    key = hashlib.sha1(repr((Path(lab).read_bytes(), material, tunnel, max_steps)).encode()).hexdigest()[:10]
+    key = hashlib.sha1(repr((Path(lab).read_bytes(), material, tunnel, max_steps, strength_steps)).encode()
+                       ).hexdigest()[:10]
     elastic_lab = _find(tests, "elastic", ("E", "nu"))
     ucs_lab, bts_lab = _find(tests, "uniaxial", ("UCS",)), _find(tests, "brazilian", ("BTS",))
     gauge_lab = _find(tests, "gauges", GAUGES)
@@ -118,78 +98,121 @@ def run_main_job(out, lab=LAB, material: Material = Material(), tunnel: Tunnel |
         s = gauge_lab.specimen
         tunnel = Tunnel(s["width"], s["radius"], float(np.max(gauge_lab.curve["squeeze"])),
                         len(gauge_lab.curve["squeeze"]), thickness)
-    stages = {}
-
-    # 1. springs from the scaled model's gauges
-    run_gauges, tunnel_packing = spfc_tunnel(tunnel, material.mean_radius, material.seed, material.bond_gap)
-    lab_gauges = np.stack([gauge_lab.curve[g] for g in GAUGES], axis=1)
-    sigma = np.array([gauge_lab.uncertainty[g] for g in GAUGES]) * np.abs(lab_gauges).max(axis=0)
+    stages, origins = {}, {}
     E2, nu = elastic_lab.results["E"] * thickness, elastic_lab.results["nu"]
     springs = ParameterSet((Parameter("kn", 0.1 * E2, "log"), Parameter("kt", 0.01 * E2, "log")))
-    stages["scaled_model"] = _stage(
-        "scaled_model", lambda p: ((run_gauges(p["kn"], p["kt"]) - lab_gauges) / sigma).reshape(-1), springs,
-        {f"{g} (last step)": float(lab_gauges[-1, k]) for k, g in enumerate(GAUGES)}, out, max_steps, key)
 
-    # 2. springs from E and nu (periodic cell of the same material)
-    cell = material.periodic_cell()
-    elastic = periodic_elastic_test(cell)
+    # 1. springs from E and nu: the mean over the periodic cells of every packing
+    cells, origins["periodic cell"] = zip(*(material.periodic_cell(seed) for seed in material.seeds))
+    cell_tests = [periodic_elastic_test(c) for c in cells]
+
+    def elastic(kn, kt):  # (K, 2): E t and nu of every cell
+        return jnp.stack([t(kn, kt) for t in cell_tests])
+
     target = jnp.array([E2, nu])
-    sigma_e = jnp.array([elastic_lab.uncertainty["E"], elastic_lab.uncertainty["nu"]]) * target
-    stages["elastic"] = _stage("elastic", lambda p: (elastic(p["kn"], p["kt"]) - target) / sigma_e, springs,
-                               {"E t (N/m)": E2, "nu": nu}, out, max_steps, key)
+    sigma_e = _with_ensemble_error(jnp.array([elastic_lab.uncertainty["E"], elastic_lab.uncertainty["nu"]]) * target,
+                                   elastic(**springs.physical(springs.initial())))
+    stages["elastic"] = _stage("elastic", lambda p: (jnp.mean(elastic(p["kn"], p["kt"]), axis=0) - target) / sigma_e,
+                               springs, {"E t (N/m)": E2, "nu": nu}, out, max_steps, key)
     kn, kt = (stages["elastic"]["result"].values[k] for k in ("kn", "kt"))
 
-    # 3. bond strengths from UCS and BTS
-    ucs, bts = material.strength_tests()
+    # 2. bond strengths from UCS and BTS: the means over rectangles and discs of every packing
+    rectangles, origins["UCS rectangle"] = material.strength_specimens("rectangle")
+    discs, origins["Brazilian disc"] = material.strength_specimens("disc")
+    options = dict(width=material.width, resolution=material.resolution)
+    ucs = PlatenEnsemble(rectangles, uniaxial_test, material.bond_gap, **options)
+    bts = PlatenEnsemble(discs, brazilian_test, material.bond_gap, **options)
     strength_target = jnp.array([ucs_lab.results["UCS"], bts_lab.results["BTS"]]) * thickness
     sigma_s = jnp.array([ucs_lab.uncertainty["UCS"], bts_lab.uncertainty["BTS"]]) * strength_target
     # start: a bond whose force N+ over the disk's cross-section 2 r t matches the BTS, c = 2 N+
     n_plus = float(strength_target[1]) * 2.0 * material.mean_radius
     stages["strength"] = fit_strengths(ucs, bts, kn, kt, material.tan_phi, strength_target, sigma_s,
-                                       {"tensile": n_plus, "cohesion": 2.0 * n_plus}, out, max_steps, key,
+                                       {"tensile": n_plus, "cohesion": 2.0 * n_plus}, out, strength_steps, key,
                                        material.ratios)
-    results = stages["strength"]["results"]  # the virtual tests at the fitted bonds
+    bonds = stages["strength"]["result"].values
 
-    springs_1 = [stages["scaled_model"]["result"].values[k] for k in ("kn", "kt")]
+    # 3. the scaled model predicted with the stage-1 springs, per twin resolution and packing
+    lab_gauges = np.stack([gauge_lab.curve[g] for g in GAUGES], axis=1)
+    twins = {}
+    for radius in material.twins:
+        made = [tunnel_twin(tunnel, radius, seed, material.bond_gap, material.fraction) for seed in material.seeds]
+        runs = [spfc_tunnel(tunnel, twin, material.bond_gap)[0] for twin, _ in made]
+        twins[radius] = {"specimens": [twin for twin, _ in made], "runs": runs,
+                         "readings": np.stack([np.asarray(run(kn, kt)) for run in runs])}
+        origins[f"twin, r = {radius * 1e3:g} mm"] = [origin for _, origin in made]
+    stages["prediction"] = {"name": "prediction", "twins": {r: {"readings": t["readings"],
+                                                                "disks": [s.packing.n for s in t["specimens"]]}
+                                                            for r, t in twins.items()}}
+
+    # 4. cross-check: springs fitted to the gauges directly (mean of the coarsest twins)
+    coarse = twins[material.twins[0]]["runs"]
+    sigma_g = np.array([gauge_lab.uncertainty[g] for g in GAUGES]) * np.abs(lab_gauges).max(axis=0)
+
+    def mean_gauges(kn, kt):
+        return jnp.mean(jnp.stack([run(kn, kt) for run in coarse]), axis=0)
+
+    stages["scaled_model"] = _stage(
+        "scaled_model", lambda p: ((mean_gauges(p["kn"], p["kt"]) - lab_gauges) / sigma_g).reshape(-1), springs,
+        {f"{g} (last step)": float(lab_gauges[-1, k]) for k, g in enumerate(GAUGES)}, out, max_steps, key)
+
+    springs_x = [stages["scaled_model"]["result"].values[k] for k in ("kn", "kt")]
+    specimens = {"periodic cell": [material_cell(material, seed) for seed in material.seeds],
+                 "UCS rectangle": rectangles, "Brazilian disc": discs}
+    specimens.update({f"twin, r = {r * 1e3:g} mm": t["specimens"] for r, t in twins.items()})
     summary = {
-        "gauges": (lab_gauges, np.asarray(run_gauges(*springs_1)), np.asarray(run_gauges(kn, kt))),
-        "elastic_of_stage1": np.asarray(elastic(*springs_1)),
+        "lab_gauges": lab_gauges,
+        "cross_check_gauges": np.asarray(mean_gauges(*springs_x)),
         "elastic": np.asarray(elastic(kn, kt)),
-        "strength": np.array([float(test.strength(r)) for test, r in zip((ucs, bts), results)]),
+        "elastic_of_cross_check": np.asarray(elastic(*springs_x)),
+        "strengths": dict(zip(("UCS", "BTS"), map(np.asarray, stages["strength"]["members"](bonds)))),
         "strength_target": np.asarray(strength_target),
-        "curves": {name: _curve(test, r) for name, test, r in zip(("uniaxial", "Brazilian"), (ucs, bts), results)},
-        "disks": {"scaled model": tunnel_packing.n, "periodic cell": cell.n_disks, "UCS specimen": ucs.packing.n,
-                  "Brazilian disc": bts.packing.n},
+        "curves": {name: [_curve(test, r) for test, r in zip(ensemble.tests, stages["strength"]["results"][name])]
+                   for name, ensemble in (("uniaxial", ucs), ("Brazilian", bts))},
+        "statistics": {name: [specimen_statistics(material, {name: s})[name] for s in group]
+                       for name, group in specimens.items()},
+        "origins": {name: list(o) for name, o in origins.items()},
+        "uncertainty": {"E": elastic_lab.uncertainty["E"], "nu": elastic_lab.uncertainty["nu"],
+                        "UCS": ucs_lab.uncertainty["UCS"], "BTS": bts_lab.uncertainty["BTS"]},
     }
     _write(out, stages, summary, material, tunnel, (E2, nu))
     return stages
 
 
+def material_cell(material: Material, seed: int):
+    """The periodic-cell :class:`~jaxdem.geometry.Specimen` of ``seed`` (for its statistics)."""
+    return specimen("cell", material.cell, seed, material.bond_gap, material.fraction)[0]
+
+
 def fit_strengths(ucs, bts, kn, kt, tan_phi, target, sigma, start, out, max_steps, key="strength",
                   ratios=RATIO_SCAN):
-    """Fit the bond strengths ``tensile, cohesion`` (log) so that the virtual tests ``ucs``
-    and ``bts`` (:class:`~calibration.virtual_lab.PlatenTest`) give ``target`` (UCS, BTS)
-    within ``sigma``, springs ``kn, kt`` fixed. Returns the stage dict (with ``model``:
-    bonds -> (UCS, BTS), ``results``: the two incremental runs at the fitted bonds,
-    ``ratio_scan`` and ``relocations``).
+    """Fit the bond strengths ``tensile, cohesion`` (log) so that the ensemble means of the
+    virtual tests ``ucs`` and ``bts`` (:class:`~calibration.virtual_lab.PlatenEnsemble`)
+    give ``target`` (UCS, BTS) within ``sigma`` (the lab's; the ensembles' standard errors
+    are added in quadrature), springs ``kn, kt`` fixed. Returns the stage dict (with
+    ``model``: bonds -> mean (UCS, BTS), ``results``: every member's incremental run at the
+    fitted bonds, ``{"uniaxial": [...], "Brazilian": [...]}``, ``ratio_scan`` and
+    ``relocations``).
 
     The peak loads are only piecewise smooth in the bonds (a bond more or less breaks
     before the peak), so a local fit from a poor start stalls. The start comes from
     homogeneity instead: scaling both strengths by ``s`` scales UCS and BTS by ``s``
     (the platen paths follow), so UCS/BTS depends on ``N+ / c`` alone. A scan of
-    ``ratios`` of ``N+ / c`` (each on located paths) picks the one whose
+    ``ratios`` of ``N+ / c`` (each on located paths) picks the one whose mean
     UCS/BTS is closest to the lab's, ``s`` then matches the BTS, and Levenberg-Marquardt
-    polishes both, on paths located again at each fit's result until both peaks lie
-    inside them (at most :data:`RELOCATIONS` fits).
+    polishes both, on paths located again at each fit's result until every member's peak
+    lies inside its path (at most :data:`RELOCATIONS` fits).
     """
 
-    def strengths(p):
+    def members(p):
         args = (kn, kt, p["tensile"], p["cohesion"], tan_phi)
-        return jnp.stack([ucs.strength(ucs(*args)), bts.strength(bts(*args))])
+        return ucs.strengths(*args), bts.strengths(*args)
+
+    def strengths(p):
+        return jnp.stack([jnp.mean(m) for m in members(p)])
 
     def located(bonds):
-        for test in (ucs, bts):
-            test.locate(kn, kt, bonds["tensile"], bonds["cohesion"], tan_phi)
+        for ensemble in (ucs, bts):
+            ensemble.locate(kn, kt, bonds["tensile"], bonds["cohesion"], tan_phi)
         return np.asarray(strengths(bonds))
 
     scale = max(start.values())
@@ -201,16 +224,21 @@ def fit_strengths(ucs, bts, kn, kt, tan_phi, target, sigma, start, out, max_step
     targets = {"UCS t (N/m)": float(target[0]), "BTS t (N/m)": float(target[1])}
     for attempt in range(RELOCATIONS):
         located(start)
+        weights = jnp.sqrt(jnp.asarray(sigma) ** 2 + jnp.asarray(
+            [mean_and_spread(m)[2] if len(m) > 1 else 0.0 for m in map(np.asarray, members(start))]) ** 2)
         bonds = ParameterSet(tuple(Parameter(k, v, "log") for k, v in start.items()))
-        stage = _stage(f"strength{attempt}", lambda p: (strengths(p) - target) / sigma, bonds, targets, out,
+        stage = _stage(f"strength{attempt}", lambda p: (strengths(p) - target) / weights, bonds, targets, out,
                        max_steps, key, stall=STALL)
         start = stage["result"].values
         args = (kn, kt, start["tensile"], start["cohesion"], tan_phi)
-        results = (ucs(*args), bts(*args))
-        if ucs.bracketed(results[0]) and bts.bracketed(results[1]):
+        results = {name: [test(*args) for test in ensemble.tests] for name, ensemble in
+                   (("uniaxial", ucs), ("Brazilian", bts))}
+        if all(test.bracketed(r) for ensemble, name in ((ucs, "uniaxial"), (bts, "Brazilian"))
+               for test, r in zip(ensemble.tests, results[name])):
             break
     scan = [(r, float(u / b)) for r, (u, b) in scan]
-    return dict(stage, model=strengths, results=results, relocations=attempt, ratio_scan=scan)
+    return dict(stage, model=strengths, members=members, results=results, relocations=attempt, ratio_scan=scan,
+                weights=np.asarray(weights))
 
 
 def _curve(test, result):
@@ -228,4 +256,4 @@ def _write(out, stages, summary, material, tunnel, elastic_target):
         name: {"values": s["result"].values, "std": s["result"].std, "steps": s["result"].steps,
                "evaluations": s["result"].evaluations, "reached": s["result"].reached,
                "message": s["result"].message, "seconds": s["seconds"], "targets": s["targets"]}
-        for name, s in stages.items()}, indent=2))
+        for name, s in stages.items() if "result" in s}, indent=2))

@@ -45,51 +45,112 @@ def write_report(result, problem, out: Path) -> None:
     plt.close(fig)
 
 
+def _pm(values, digits=4) -> str:
+    """``mean +- std`` of a sample."""
+    from .material import mean_and_spread
+
+    mean, std, _ = mean_and_spread(values)
+    return f"{mean:.{digits}g} +- {std:.2g}"
+
+
 def write_main_job_report(out: Path, stages: dict, summary: dict, material, tunnel, elastic_target) -> None:
     """``report.md``, ``gauges.png``, ``strength.png`` and ``history.png`` of the main job
     (:mod:`calibration.main_job`)."""
+    from .main_job import PREDICTION_GOAL
+    from .material import mean_and_spread
     from .scaled_model import GAUGES
 
-    lab_g, model_g, homogenised_g = summary["gauges"]
     E2, nu = elastic_target
-    s1, s2, s3 = (stages[k]["result"] for k in ("scaled_model", "elastic", "strength"))
-    rows = [("scaled model", "k_n, k_t", "gauges, all steps",
-             f"rms {np.sqrt(np.mean((model_g / lab_g - 1.0) ** 2)):.2%} (relative, per reading)", stages["scaled_model"]),
-            ("elastic", "k_n, k_t", f"E t = {E2:.4g} N/m, nu = {nu:.3g}",
-             f"{summary['elastic'][0] / E2 - 1.0:+.2e}, {summary['elastic'][1] / nu - 1.0:+.2e}", stages["elastic"]),
-            ("strength", "N+, c", "UCS t = {:.4g}, BTS t = {:.4g} N/m".format(*summary["strength_target"]),
-             ", ".join(f"{a / b - 1.0:+.2%}" for a, b in zip(summary["strength"], summary["strength_target"])),
-             stages["strength"])]
-    lines = ["# Main job: SPFC springs and bonds of Lac du Bonnet granite", "",
-             f"Material: random disks of mean radius {material.mean_radius * 1e3:g} mm (uniform +-30 %), bond gap "
-             f"{material.bond_gap} radii, friction tan phi = {material.tan_phi}, smoothing width {material.width}. "
-             "Disks: " + ", ".join(f"{k} {v}" for k, v in summary["disks"].items()) + ".", "",
+    lab_g = summary["lab_gauges"]
+    s_e, s_s, s_x = (stages[k]["result"] for k in ("elastic", "strength", "scaled_model"))
+    K = len(material.seeds)
+    elastic, strengths, target = summary["elastic"], summary["strengths"], summary["strength_target"]
+    mean_e = elastic.mean(axis=0)
+    mean_s = np.array([strengths["UCS"].mean(), strengths["BTS"].mean()])
+    twins = stages["prediction"]["twins"]
+    finest = twins[material.twins[-1]]["readings"].mean(axis=0)
+    errors = finest[-1] / lab_g[-1] - 1.0
+    u = summary["uncertainty"]
+    reached = {f"{name} within its lab uncertainty ({u[name]:.0%})": abs(value - 1.0) <= u[name] for name, value in
+               (("E", mean_e[0] / E2), ("nu", mean_e[1] / nu), ("UCS", mean_s[0] / target[0]),
+                ("BTS", mean_s[1] / target[1]))}
+    reached.update({f"{g} predicted within {PREDICTION_GOAL:.0%} (finest twin)": abs(e) <= PREDICTION_GOAL
+                    for g, e in zip(GAUGES, errors)})
+    rows = [("1 elastic", "k_n, k_t", f"mean E t = {E2:.4g} N/m, nu = {nu:.3g}",
+             f"{mean_e[0] / E2 - 1.0:+.2e}, {mean_e[1] / nu - 1.0:+.2e}", stages["elastic"]),
+            ("2 strength", "N+, c", "mean UCS t = {:.4g}, BTS t = {:.4g} N/m".format(*target),
+             ", ".join(f"{a / b - 1.0:+.2%}" for a, b in zip(mean_s, target)), stages["strength"]),
+            ("4 cross-check: gauges", "k_n, k_t", "gauges, all steps (coarsest twins, mean)",
+             "rms {:.2%} (relative, per reading)".format(
+                 np.sqrt(np.mean((summary["cross_check_gauges"] / lab_g - 1.0) ** 2))), stages["scaled_model"])]
+    lines = ["# Main job: SPFC springs and bonds of Lac du Bonnet granite, then the scaled model predicted", "",
+             f"Material: random disks of mean radius {material.mean_radius * 1e3:g} mm (uniform +-30 %), every "
+             f"specimen cut by disk centres from periodic packings jammed at area fraction {material.fraction}, "
+             f"bond gap {material.bond_gap} radii, friction tan phi = {material.tan_phi}, smoothing width "
+             f"{material.width}. Ensembles of {K} packings (seeds {list(material.seeds)}); a target is matched by "
+             "the ensemble mean, weighted by the lab uncertainty and the ensemble's standard error together.", "",
              "| stage | fitted | targets | error of the fitted model | steps | evaluations | time (s) | outcome |",
              "| --- | --- | --- | --- | ---: | ---: | ---: | --- |"]
     lines += [f"| {a} | {b} | {c} | {d} | {s['result'].steps} | {s['result'].evaluations} | {s['seconds']:.1f} | "
               f"{s['result'].message} |" for a, b, c, d, s in rows]
-    lines += ["", "## 1. Springs from the scaled tunnel model (FHEM lab record)", "", s1.table(), "",
-              "| gauge | lab (FHEM), last step | SPFC, stage 1 springs | error | SPFC, stage 2 springs | error |",
-              "| --- | ---: | ---: | ---: | ---: | ---: |"]
-    lines += [f"| {g} | {lab_g[-1, k]:.5g} | {model_g[-1, k]:.5g} | {model_g[-1, k] / lab_g[-1, k] - 1.0:+.2%} | "
-              f"{homogenised_g[-1, k]:.5g} | {homogenised_g[-1, k] / lab_g[-1, k] - 1.0:+.2%} |"
-              for k, g in enumerate(GAUGES)]
-    e1 = summary["elastic_of_stage1"]
-    lines += ["", f"These springs give the periodic cell E t = {e1[0]:.4g} N/m ({e1[0] / E2 - 1.0:+.1%}) and "
-              f"nu = {e1[1]:.3f} ({e1[1] / nu - 1.0:+.1%}).", "",
-              "## 2. Springs from E and nu (periodic cell)", "", s2.table(), "",
-              f"Stage 1 / stage 2 springs: k_n {s1.values['kn'] / s2.values['kn']:.3f}, "
-              f"k_t {s1.values['kt'] / s2.values['kt']:.3f}.", "",
-              "## 3. Bond strengths from UCS and BTS", "", s3.table(), "",
-              "UCS/BTS: lab {:.1f}, model {:.2f}; peaks inside the platen paths: {}.".format(
-                  summary["strength_target"][0] / summary["strength_target"][1],
-                  summary["strength"][0] / summary["strength"][1],
-                  {k: bool(v[2]) for k, v in summary["curves"].items()})
-              + f" Platen paths relocated {stages['strength'].get('relocations', 0)} time(s).", "",
-              "UCS/BTS of the material against N+/c (the scan that starts the fit; scaling both strengths "
-              "scales both tests):", "", "| N+/c | " + " | ".join(f"{r:g}" for r, _ in stages["strength"]["ratio_scan"])
-              + " |", "| --- |" + " ---: |" * len(stages["strength"]["ratio_scan"]),
-              "| UCS/BTS | " + " | ".join(f"{q:.2f}" for _, q in stages["strength"]["ratio_scan"]) + " |", ""]
+    lines += ["", "## Calibrated values", "", "| parameter | value | std (lab and ensemble) | relative |",
+              "| --- | ---: | ---: | ---: |"]
+    for result in (s_e, s_s):
+        lines += [f"| {n} | {result.values[n]:.5g} | {result.std[n]:.3g} | {abs(result.std[n] / result.values[n]):.2%} |"
+                  for n in result.names]
+    lines += ["", "## Targets", "", "| target | reached |", "| --- | --- |"]
+    lines += [f"| {k} | {'yes' if v else 'no'} |" for k, v in reached.items()]
+    if abs(mean_s[0] / mean_s[1] / (target[0] / target[1]) - 1.0) > u["UCS"] + u["BTS"]:
+        lines += ["", "UCS and BTS are not both reachable: UCS/BTS of the lab {:.1f}, of the material {:.2f} at best "
+                  "over the N+/c scan. This is the limit of the bond model (contact bonds on disks), not of the "
+                  "fit: a bond with width (flat joints, issue 14) is needed.".format(
+                      target[0] / target[1], max(q for _, q in stages["strength"]["ratio_scan"]))]
+    lines += ["", "## Specimens (mean +- std over the packings)", "",
+              "| specimen | disks | area fraction | interior fraction | coordination | interior coordination | "
+              "origin |", "| --- | ---: | ---: | ---: | ---: | ---: | --- |"]
+    for name, stats in summary["statistics"].items():
+        origin = summary["origins"].get(name, [])
+        shipped = f"{sum(o == 'shipped' for o in origin)}/{len(origin)} shipped"
+        lines.append(f"| {name} | {_pm([s['disks'] for s in stats])} | {_pm([s['fraction'] for s in stats], 3)} | "
+                     f"{_pm([s['interior_fraction'] for s in stats], 3)} | {_pm([s['coordination'] for s in stats], 3)} | "
+                     f"{_pm([s['interior_coordination'] for s in stats], 3)} | {shipped} |")
+    lines += ["", "Interior: disks at least two mean diameters inside the envelope (all of a periodic cell).", "",
+              "## 1. Springs from E and nu (periodic cells)", "", s_e.table(), "",
+              "| quantity | mean +- std | std. error | lab |", "| --- | ---: | ---: | ---: |"]
+    for k, (name, lab) in enumerate((("E t (N/m)", E2), ("nu", nu))):
+        mean, std, se = mean_and_spread(elastic[:, k])
+        lines.append(f"| {name} | {mean:.5g} +- {std:.3g} | {se:.3g} | {lab:.5g} |")
+    lines += ["", "## 2. Bond strengths from UCS and BTS", "", s_s.table(), "",
+              "| quantity | mean +- std | std. error | CV | lab | per packing |", "| --- | ---: | ---: | ---: | ---: | --- |"]
+    for k, name in enumerate(("UCS", "BTS")):
+        mean, std, se = mean_and_spread(strengths[name])
+        lines.append(f"| {name} t (N/m) | {mean:.4g} +- {std:.3g} | {se:.3g} | {abs(std / mean):.1%} | "
+                     f"{target[k]:.4g} | {', '.join(f'{v:.3g}' for v in strengths[name])} |")
+    curves = summary["curves"]
+    lines += ["", "UCS/BTS: lab {:.1f}, model (means) {:.2f}; peaks inside the platen paths: {}.".format(
+        target[0] / target[1], mean_s[0] / mean_s[1],
+        {k: f"{sum(bool(c[2]) for c in v)}/{len(v)}" for k, v in curves.items()})
+        + f" Platen paths relocated {stages['strength'].get('relocations', 0)} time(s).", "",
+        "Mean UCS/BTS of the material against N+/c (the scan that starts the fit; scaling both strengths "
+        "scales both tests):", "", "| N+/c | " + " | ".join(f"{r:g}" for r, _ in stages["strength"]["ratio_scan"])
+        + " |", "| --- |" + " ---: |" * len(stages["strength"]["ratio_scan"]),
+        "| UCS/BTS | " + " | ".join(f"{q:.2f}" for _, q in stages["strength"]["ratio_scan"]) + " |", "",
+        "## 3. The scaled model predicted (stage-1 springs; last load step)", "",
+        "| twin | disks | " + " | ".join(f"{g}: mean +- std (error of mean)" for g in GAUGES) + " |",
+        "| --- | ---: |" + " ---: |" * len(GAUGES),
+        "| lab (FHEM) | | " + " | ".join(f"{v:.5g}" for v in lab_g[-1]) + " |"]
+    for radius, twin in twins.items():
+        last = twin["readings"][:, -1]
+        cells = []
+        for k in range(len(GAUGES)):
+            mean, std, _ = mean_and_spread(last[:, k])
+            cells.append(f"{mean:.4g} +- {std:.2g} ({mean / lab_g[-1, k] - 1.0:+.1%})")
+        lines.append(f"| r = {radius * 1e3:g} mm | {_pm(twin['disks'])} | " + " | ".join(cells) + " |")
+    e1 = summary["elastic_of_cross_check"].mean(axis=0)
+    lines += ["", "## 4. Cross-check: springs fitted to the gauges directly", "", s_x.table(), "",
+              f"Gauge springs / E-nu springs: k_n {s_x.values['kn'] / s_e.values['kn']:.3f}, "
+              f"k_t {s_x.values['kt'] / s_e.values['kt']:.3f}. They give the periodic cells (mean) "
+              f"E t = {e1[0]:.4g} N/m ({e1[0] / E2 - 1.0:+.1%}) and nu = {e1[1]:.3f} ({e1[1] / nu - 1.0:+.1%}).", ""]
     (out / "report.md").write_text("\n".join(lines))
 
     plt = _plt()
@@ -97,28 +158,32 @@ def write_main_job_report(out: Path, stages: dict, summary: dict, material, tunn
     step = tunnel.platen_path() * 1e3
     for k, (ax, g) in enumerate(zip(axes, GAUGES)):
         ax.plot(step, lab_g[:, k], "ko", label="lab (FHEM)")
-        ax.plot(step, model_g[:, k], "C0-", label="SPFC, springs of stage 1")
-        ax.plot(step, homogenised_g[:, k], "C2--", label="SPFC, springs of stage 2 (E, nu)")
+        for c, (radius, twin) in enumerate(twins.items()):
+            mean, std = twin["readings"][:, :, k].mean(axis=0), twin["readings"][:, :, k].std(axis=0, ddof=1)
+            ax.plot(step, mean, f"C{c}-", label=f"predicted, r = {radius * 1e3:g} mm")
+            ax.fill_between(step, mean - std, mean + std, color=f"C{c}", alpha=0.2)
+        ax.plot(step, summary["cross_check_gauges"][:, k], "k:", label="gauge fit (cross-check)")
         ax.set_xlabel("platen displacement (mm)")
         ax.set_title(f"{g} ({'N' if g == 'load' else 'm'})")
-    axes[0].legend(fontsize=8)
+    axes[0].legend(fontsize=7)
     fig.tight_layout()
     fig.savefig(out / "gauges.png", dpi=110)
     plt.close(fig)
 
     fig, axes = plt.subplots(1, 2, figsize=(9, 3.5))
-    for ax, (title, (displacement, load, _)) in zip(axes, summary["curves"].items()):
-        ax.plot(displacement * 1e3, load / 1e6, "C1.-")
+    for ax, (title, members) in zip(axes, curves.items()):
+        for displacement, load, _ in members:
+            ax.plot(displacement * 1e3, load / 1e6, ".-", ms=2, lw=0.8)
         ax.set_xlabel("platen displacement (mm)")
         ax.set_ylabel("platen load (MN per m thickness)")
-        ax.set_title(f"{title}, fitted bonds")
+        ax.set_title(f"{title}, fitted bonds, {len(members)} packings")
     fig.tight_layout()
     fig.savefig(out / "strength.png", dpi=110)
     plt.close(fig)
 
     fig, ax = plt.subplots(figsize=(5, 3.5))
-    for name, s in stages.items():
-        history = s["result"].history
+    for name, stage in stages.items():
+        history = stage["result"].history if "result" in stage else []
         if history:
             ax.semilogy([h["step"] for h in history], [max(h["loss"], 1e-300) for h in history], "o-", label=name)
     ax.set_xlabel("Levenberg-Marquardt step")

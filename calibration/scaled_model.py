@@ -80,24 +80,40 @@ def fhem_gauges(tunnel: Tunnel, E: float, nu: float, cells_per_radius: int = 6) 
     return np.array(out)
 
 
-def spfc_tunnel(tunnel: Tunnel, mean_radius: float = 5e-3, seed: int = 0, bond_gap: float = 0.05):
-    """``(run, packing)``: the bonded random packing of the scaled model (disks of
-    ``mean_radius``), with ``run(kn, kt) -> (steps, 4)`` gauge readings from linear
-    static solves (springs per slice of ``thickness``). A gauge reads the mean displacement
-    of the :data:`GAUGE_DISKS` disks nearest to its point (on the opening's surface)."""
-    from jaxdem.geometry import random_packing, remove_floating
+def tunnel_twin(tunnel: Tunnel, mean_radius: float = 5e-3, seed: int = 0, bond_gap: float = 0.05,
+                fraction: float = 0.82):
+    """``(specimen, origin)``: the bonded packing of the scaled model, cut from a periodic
+    packing of disks of about ``mean_radius`` (:func:`jaxdem.geometry.tunnel_specimen`:
+    the material's own packing procedure, cut by disk centres, no wall-relaxed skin),
+    scaled to the model's size; shipped when :func:`calibration.material.specimen` has it
+    (``origin``), else built."""
+    from .material import specimen
+
+    cut, origin = specimen("tunnel", twin_disks(tunnel, mean_radius, fraction), seed, bond_gap, fraction,
+                           hole=tunnel.radius / tunnel.width)
+    return cut.scaled(tunnel.width / cut.width), origin
+
+
+def twin_disks(tunnel: Tunnel, mean_radius: float, fraction: float = 0.82) -> int:
+    """Disks of the periodic packing that a twin of ``mean_radius`` is cut from (before the
+    opening): the square's area at ``fraction`` over the mean disk area (E[r^2] = 1.03 r^2
+    for uniform radii +-30 %)."""
+    return int(round(fraction * tunnel.width**2 / (np.pi * 1.03 * mean_radius**2)))
+
+
+def spfc_tunnel(tunnel: Tunnel, specimen, bond_gap: float = 0.05):
+    """``(run, packing)``: the SPFC scaled model on ``specimen`` (:func:`tunnel_twin`),
+    bonds across gaps up to ``bond_gap``, with ``run(kn, kt) -> (steps, 4)`` gauge readings
+    from linear static solves (springs per slice of ``thickness``). A gauge reads the mean
+    displacement of the :data:`GAUGE_DISKS` disks nearest to its point (on the opening's
+    surface)."""
     from jaxdem.models.checks import check_supports
     from jaxdem.solve.static import solve_static
 
     from .virtual_lab import glued_platens
 
-    n = int(round(0.8 * tunnel.width**2 / (np.pi * 1.03 * mean_radius**2)))  # E[r^2] = 1.03 (dispersity 0.3)
-    raw = random_packing(n, fraction=0.82, seed=seed)
-    raw = raw.scaled(tunnel.width / float(np.max(raw.x + raw.r[:, None])))
-    outside = np.linalg.norm(raw.x - tunnel.centre, axis=1) >= tunnel.radius + raw.r
-    block = raw.subset(outside)
-    packing = remove_floating(block, bond_gap, 3, walls=[jd.platen(block, "bottom"), jd.platen(block, "top")])
-    system, (_, top, _, _), _, _ = glued_platens(packing, bond_gap)
+    packing = specimen.packing
+    system, (_, top, _, _), _, _ = glued_platens(specimen, bond_gap)
     check_supports(system, jd.spfc_params(system, 1.0, 1.0))  # named errors, not NaN, for loose disks
     distance = np.linalg.norm(packing.x[None] - tunnel.gauge_points()[:, None], axis=2)
     nearest = np.argsort(distance, axis=1)[:, :GAUGE_DISKS]  # on the opening's surface, about its point

@@ -41,7 +41,7 @@ import jaxdem as jd
 from jaxdem.random_fields import CorrelatedNormal, sample
 from jaxdem.solve.sequential import flexibility_matrix, sequentially_linear
 
-from .virtual_lab import glued_platens
+from .virtual_lab import disks_of, ensemble_padding, glued_platens, specimen_diameter, specimen_span
 
 
 PAST_PEAK = 0.2  # the strength is the peak before the load first falls this fraction below it
@@ -121,14 +121,15 @@ def _brittle(system, topology, top, stress_per_load, half_width, direction, step
                            float(direction), int(steps))
 
 
-def _between_platens(packing, bond_gap, steps, kind, capacity=None, length=None):
-    system, (_, top, _, _), _, topology = glued_platens(packing, bond_gap, capacity, length)
+def _between_platens(specimen, bond_gap, steps, kind, capacity=None, length=None):
+    system, (_, top, _, _), _, topology = glued_platens(specimen, bond_gap, capacity, length)
+    packing = disks_of(specimen)
     axis_x = 0.5 * (packing.x[:, 0].min() + packing.x[:, 0].max())
     half_width = np.max(np.abs(packing.x[:, 0] - axis_x) + packing.r)
     if kind == "brazilian":
-        stress_per_load = 2.0 / (np.pi * 2.0 * np.max(np.linalg.norm(packing.x, axis=1) + packing.r))
+        stress_per_load = 2.0 / (np.pi * specimen_diameter(specimen))
     elif kind == "uniaxial":
-        stress_per_load = 1.0 / (packing.x[:, 0].max() - packing.x[:, 0].min() + 2.0 * packing.r.mean())
+        stress_per_load = 1.0 / specimen_span(specimen)
     else:
         raise ValueError(f"unknown specimen kind {kind!r}; use 'brazilian' or 'uniaxial'")
     return _brittle(system, topology, top, stress_per_load, half_width, -1.0, steps, axis_x)
@@ -152,8 +153,7 @@ def specimen_ensemble(packings, kind: str, bond_gap: float = 0.15, steps: int = 
     packing, padded to the largest disk and contact counts (plus the ghosts needed for the
     extra slots) with the common length unit of the mean radius, stacked along a leading
     axis: one compiled study serves them all."""
-    capacity = jd.geometry.ghost_capacity([jd.detect_contacts(p, contact_tol=bond_gap) for p in packings])
-    length = float(np.mean(np.concatenate([p.r for p in packings])))
+    capacity, length = ensemble_padding(packings, bond_gap)  # packings: Packing or Specimen
     specimens = []
     for index, packing in enumerate(packings):
         try:

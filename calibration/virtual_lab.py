@@ -18,6 +18,7 @@ the spring and bond parameters, in the packing's units.
 
 from __future__ import annotations
 
+import jax
 import jax.numpy as jnp
 import numpy as np
 
@@ -41,30 +42,59 @@ def periodic_elastic_test(topology):
 PAST_PEAK = 0.2  # a platen run stops when its load has fallen this fraction below its peak
 
 
-def glued_platens(packing, bond_gap, capacity=None, length=None):
-    """``(system, faces, height, topology)``: the SPFC system of ``packing`` (bonds across
-    gaps up to ``bond_gap``, their ``topology``) with every DOF of the disks touching its
-    bottom and top faces prescribed (rigid platens glued to them); ``faces``: the disk
-    indices touching the bottom, top, left and right faces; ``height``: between the bottom
-    and top faces. With ``capacity``
+def glued_platens(specimen, bond_gap, capacity=None, length=None):
+    """``(system, faces, height, topology)``: the SPFC system of ``specimen`` (bonds across
+    gaps up to ``bond_gap``, their ``topology``) with every DOF of the disks on its bottom
+    and top faces prescribed (rigid platens glued to them); ``faces``: the disk indices on
+    the bottom, top, left and right faces; ``height``: between the bottom and top faces.
+
+    ``specimen``: a :class:`~jaxdem.geometry.Specimen` cut from a periodic packing (its
+    faces are the disks its cut lines cut, :meth:`~jaxdem.geometry.Specimen.faces`), or a
+    :class:`~jaxdem.geometry.Packing` relaxed against walls (its faces are the disks within
+    ``bond_gap`` of the walls tangent to its envelope). With ``capacity``
     ``(n_disks, n_contacts)`` the system is padded with fixed ghost disks
     (``geometry.padded_with_ghosts``) and uses the solver length unit ``length``, so
     that systems of several packings can be stacked."""
-    walls = [jd.platen(packing, side) for side in ("bottom", "top", "left", "right")]
-    touching = jd.detect_contacts(packing, walls, contact_tol=bond_gap)
-    faces = tuple(touching.i[touching.j == packing.n + k] for k in range(4))
+    packing = disks_of(specimen)
+    if isinstance(specimen, jd.geometry.Specimen):
+        faces, height = specimen.faces(), specimen.height
+    else:
+        walls = [jd.platen(packing, side) for side in ("bottom", "top", "left", "right")]
+        touching = jd.detect_contacts(packing, walls, contact_tol=bond_gap)
+        faces = tuple(touching.i[touching.j == packing.n + k] for k in range(4))
+        height = float(walls[1].point[1] - walls[0].point[1])
     topology = jd.detect_contacts(packing, contact_tol=bond_gap)
     if capacity is not None:
         topology = jd.geometry.padded_with_ghosts(topology, *capacity)
     fixed = np.zeros((topology.n_bodies, 3), dtype=bool)
     fixed[faces[0]] = fixed[faces[1]] = True
     fixed[packing.n:] = True
-    return (jd.spfc_system(topology, fixed=fixed, length=length), faces,
-            float(walls[1].point[1] - walls[0].point[1]), topology)
+    return jd.spfc_system(topology, fixed=fixed, length=length), faces, height, topology
 
 
-def _platen_run(packing, bond_gap, width, fractions, confinement=0.0):
-    """``(run, top, height)``: ``packing`` squeezed between rigid platens glued to the
+def disks_of(specimen) -> jd.geometry.Packing:
+    """The disks of a :class:`~jaxdem.geometry.Specimen` or a plain packing."""
+    return specimen.packing if isinstance(specimen, jd.geometry.Specimen) else specimen
+
+
+def specimen_span(specimen) -> float:
+    """The loaded width of a block: a cut specimen's box width, else the centre spread plus
+    one mean diameter."""
+    if isinstance(specimen, jd.geometry.Specimen):
+        return specimen.width
+    return float(np.ptp(specimen.x[:, 0]) + 2.0 * specimen.r.mean())
+
+
+def specimen_diameter(specimen) -> float:
+    """A disc's diameter: a cut disc's ``2 R``, else the envelope of its disks about the
+    origin."""
+    if isinstance(specimen, jd.geometry.Specimen):
+        return 2.0 * specimen.radius
+    return float(2.0 * np.max(np.linalg.norm(specimen.x, axis=1) + specimen.r))
+
+
+def _platen_run(specimen, bond_gap, width, fractions, confinement=0.0, capacity=None, length=None):
+    """``(run, top, height, parts)``: ``specimen`` (:func:`glued_platens`) squeezed between rigid platens glued to the
     disks that touch its bottom and top faces (their DOFs prescribed: the bottom held,
     the top moved down; no wall contacts, hence no frictional sliding mode).
     ``run(kn, kt, tensile, cohesion, tan_phi, strain) -> IncrementalResult`` moves the
@@ -73,11 +103,12 @@ def _platen_run(packing, bond_gap, width, fractions, confinement=0.0):
     has fallen :data:`PAST_PEAK` below its peak. ``top``: the top platen's disks (their
     reactions sum to the platen load). ``confinement`` (force per length: stress times
     thickness) presses the free disks touching the left and right faces inward, each with
-    ``confinement * 2 r`` from the first increment on (a biaxial test)."""
-    from jaxdem.contact import bond_params
-    from jaxdem.solve.incremental import LoadPath, run_spfc
-
-    system, (bottom, top, left, right), height, _ = glued_platens(packing, bond_gap)
+    ``confinement * 2 r`` from the first increment on (a biaxial test). ``capacity``,
+    ``length``: as :func:`glued_platens` (specimens padded to one shape share one
+    compilation). ``parts``: ``(system, unit path, side load)``, the arguments of
+    :func:`squeeze`."""
+    system, (bottom, top, left, right), height, _ = glued_platens(specimen, bond_gap, capacity, length)
+    packing = disks_of(specimen)
     unit = np.zeros((len(fractions), system.n_bodies, 3))
     unit[:, top, 1] = -np.asarray(fractions)[:, None] * height
     unit = jnp.asarray(unit)
@@ -88,11 +119,21 @@ def _platen_run(packing, bond_gap, width, fractions, confinement=0.0):
     load = jnp.asarray(load)
 
     def run(kn, kt, tensile, cohesion, tan_phi, strain):
-        law = bond_params(system.n_contacts, kn=kn, kt=kt, tensile=tensile, cohesion=cohesion, tan_phi=tan_phi,
-                          width=width)
-        return run_spfc(system, law, LoadPath(load, strain * unit), stop_after_drop=PAST_PEAK)
+        return squeeze(system, unit, load, kn, kt, tensile, cohesion, tan_phi, strain, width)
 
-    return run, top, height
+    return run, top, height, (system, unit, load)
+
+
+def squeeze(system, unit, load, kn, kt, tensile, cohesion, tan_phi, strain, width):
+    """The incremental run of :func:`_platen_run` on one system: the prescribed ``strain *
+    unit`` path with the side ``load``; a pure function of its arguments, so that an
+    ensemble of systems padded to one shape runs it under one ``lax.map``."""
+    from jaxdem.contact import bond_params
+    from jaxdem.solve.incremental import LoadPath, run_spfc
+
+    law = bond_params(system.n_contacts, kn=kn, kt=kt, tensile=tensile, cohesion=cohesion, tan_phi=tan_phi,
+                      width=width)
+    return run_spfc(system, law, LoadPath(load, strain * unit), stop_after_drop=PAST_PEAK)
 
 
 def failure_strain(kn, tensile, cohesion, radius=1.0):
@@ -112,18 +153,24 @@ class PlatenTest:
     ``resolution`` of its strain as long as the parameters keep it inside the window
     (:meth:`bracketed` tells; locate again if not). The peak load (:meth:`peak`) is the
     largest load over the converged increments: a brittle specimen loses equilibrium
-    there, and the run stops once the load has dropped past it.
+    there, and the run stops once the load has dropped past it. With ``capacity`` and
+    ``length`` (:func:`glued_platens`), tests of one ensemble padded to one shape share
+    one compilation (:func:`ensemble_tests`).
     """
 
-    def __init__(self, packing, width: float = 0.05, bond_gap: float = 0.05, rising: int = 6,
-                 window=(0.75, 1.3), resolution: float = 0.01, confinement: float = 0.0):
+    def __init__(self, specimen, width: float = 0.05, bond_gap: float = 0.05, rising: int = 6,
+                 window=(0.75, 1.3), resolution: float = 0.01, confinement: float = 0.0, capacity=None,
+                 length=None):
         self.fine = int(round((window[1] - window[0]) / resolution))
         self.fractions = np.concatenate([np.linspace(0.0, window[0], rising + 1),
                                          np.linspace(*window, self.fine + 1)[1:]])
-        self.run, self.top, self.height = _platen_run(packing, bond_gap, width, self.fractions, confinement)
-        self.coarse = _platen_run(packing, bond_gap, width, np.linspace(0.0, 1.0, len(self.fractions)),
-                                  confinement)[0]
-        self.packing, self.width, self.bond_gap, self.travel = packing, width, bond_gap, None
+        padding = dict(confinement=confinement, capacity=capacity, length=length)
+        self.run, self.top, self.height, self.parts = _platen_run(specimen, bond_gap, width, self.fractions,
+                                                                  **padding)
+        self.coarse = _platen_run(specimen, bond_gap, width, np.linspace(0.0, 1.0, len(self.fractions)),
+                                  **padding)[0]
+        self.specimen, self.packing = specimen, disks_of(specimen)
+        self.width, self.bond_gap, self.travel = width, bond_gap, None
 
     def locate(self, kn, kt, tensile, cohesion, tan_phi, upto: float = 10.0) -> "PlatenTest":
         """Set ``travel`` from a run of equal increments to ``upto`` failure strains (as many
@@ -157,6 +204,11 @@ class PlatenTest:
     def peak(self, result):
         return jnp.max(jnp.where(result.converged, self.load(result), -jnp.inf))
 
+    def strength(self, result):
+        """The peak load times ``stress_per_load`` (set by the subclass): the UCS, the
+        strength under confinement or the BTS."""
+        return self.stress_per_load * self.peak(result)
+
     def bracketed(self, result) -> bool:
         """Whether the peak of ``result`` lies inside the fine window (host)."""
         return len(self.fractions) - self.fine - 1 < self._peak_increment(result, self.top) < len(self.fractions) - 1
@@ -167,14 +219,10 @@ class UniaxialTest(PlatenTest):
     (``triangular_packing``, ``geometry.random_specimen``) between glued platens
     (:class:`PlatenTest`, same options)."""
 
-    def __init__(self, packing, **options):
-        super().__init__(packing, **options)
-        self.span = float(packing.x[:, 0].max() - packing.x[:, 0].min() + 2.0 * packing.r.mean())
-
-    def strength(self, result):
-        """The peak axial stress (force per length of the specimen's width): the UCS, or the
-        strength under the confinement."""
-        return self.peak(result) / self.span
+    def __init__(self, specimen, **options):
+        super().__init__(specimen, **options)
+        self.span = specimen_span(specimen)
+        self.stress_per_load = 1.0 / self.span  # strength: the peak axial stress (force per length of width)
 
     def modulus(self, result):
         """The initial modulus (force per length) from the first platen increment."""
@@ -185,13 +233,10 @@ class BrazilianTest(PlatenTest):
     """The Brazilian test of a flattened disc centred at the origin (``geometry.random_disc``,
     ``geometry.lattice_disc``) between glued platens (:class:`PlatenTest`, same options)."""
 
-    def __init__(self, packing, **options):
-        super().__init__(packing, **options)
-        self.diameter = float(2.0 * np.max(np.linalg.norm(packing.x, axis=1) + packing.r))
-
-    def strength(self, result):
-        """``BTS = 2 P / (pi D)`` at the peak load ``P`` (unit thickness)."""
-        return 2.0 * self.peak(result) / (np.pi * self.diameter)
+    def __init__(self, specimen, **options):
+        super().__init__(specimen, **options)
+        self.diameter = specimen_diameter(specimen)
+        self.stress_per_load = 2.0 / (np.pi * self.diameter)  # BTS = 2 P / (pi D) (unit thickness)
 
 
 def uniaxial_test(packing, **options) -> UniaxialTest:
@@ -212,6 +257,76 @@ def brazilian_test(packing, **options) -> BrazilianTest:
     return BrazilianTest(packing, **options)
 
 
+class PlatenEnsemble:
+    """One platen test (``make``: :func:`uniaxial_test`, :func:`biaxial_test`'s class or
+    :func:`brazilian_test`) on every specimen of an ensemble of packings of one material:
+    the specimens padded to one shape (:func:`ensemble_tests`) and run under one
+    ``lax.map``, so that the ensemble is one compiled program, its mean strength and the
+    gradient of that mean one call.
+
+    :meth:`locate` locates every member's platen path (:meth:`PlatenTest.locate`);
+    :meth:`strengths` gives the ``(K,)`` strengths; ``tests``: the members (their
+    :meth:`PlatenTest.__call__` gives a member's whole run, for curves and
+    :meth:`PlatenTest.bracketed`)."""
+
+    def __init__(self, specimens, make, bond_gap: float, width: float = 0.05, **options):
+        self.tests = ensemble_tests(specimens, make, bond_gap, width=width, **options)
+        self.width = width
+        self._parts = jax.tree.map(lambda *a: jnp.stack(a), *[t.parts for t in self.tests])
+        top = np.zeros((len(self.tests), self.tests[0].parts[0].n_bodies))
+        for k, t in enumerate(self.tests):
+            top[k, t.top] = 1.0
+        self._top = jnp.asarray(top)
+        self._scale = jnp.asarray([t.stress_per_load for t in self.tests])
+        self._radius = jnp.asarray([float(t.packing.r.mean()) for t in self.tests])
+
+    def __len__(self) -> int:
+        return len(self.tests)
+
+    def locate(self, kn, kt, tensile, cohesion, tan_phi) -> "PlatenEnsemble":
+        """Locate every member's path; a member without a peak within 10 failure strains
+        is searched again to 30 (a packing that crushes late)."""
+        for test in self.tests:
+            try:
+                test.locate(kn, kt, tensile, cohesion, tan_phi)
+            except InvalidParameterError:
+                test.locate(kn, kt, tensile, cohesion, tan_phi, upto=30.0)
+        return self
+
+    def strengths(self, kn, kt, tensile, cohesion, tan_phi):
+        """The ``(K,)`` strengths of the members on their located paths."""
+        if any(t.travel is None for t in self.tests):
+            raise RuntimeError("call locate(...) first: the platen paths bracket the peaks it finds")
+        travel = jnp.asarray([t.travel for t in self.tests])
+
+        def one(member):
+            (system, unit, load), top, scale, radius, trav = member
+            strain = trav * failure_strain(kn, tensile, cohesion, radius)
+            result = squeeze(system, unit, load, kn, kt, tensile, cohesion, tan_phi, strain, self.width)
+            platen = -jnp.sum(result.reaction[:, :, 1] * top, axis=1)
+            return scale * jnp.max(jnp.where(result.converged, platen, -jnp.inf))
+
+        return jax.lax.map(one, (self._parts, self._top, self._scale, self._radius, travel))
+
+
+def ensemble_tests(specimens, make, bond_gap: float, **options) -> list:
+    """``make(specimen, ...)`` (:func:`uniaxial_test`, :func:`brazilian_test`) of every
+    specimen, padded with fixed ghost disks to the ensemble's largest disk and contact
+    counts and given one length unit, so that every run of the ensemble is one compiled
+    program."""
+    capacity, length = ensemble_padding(specimens, bond_gap)
+    return [make(s, bond_gap=bond_gap, capacity=capacity, length=length, **options) for s in specimens]
+
+
+def ensemble_padding(specimens, bond_gap: float) -> tuple[tuple[int, int], float]:
+    """``(capacity, length)`` for :func:`glued_platens` that pad every specimen of an
+    ensemble to one shape: the ghost capacity of their bond topologies and their common
+    mean radius as the solver's length unit."""
+    disks = [disks_of(s) for s in specimens]
+    capacity = jd.geometry.ghost_capacity([jd.detect_contacts(p, contact_tol=bond_gap) for p in disks])
+    return capacity, float(np.mean(np.concatenate([p.r for p in disks])))
+
+
 def first_crack_bts(packing, width: float = 0.01, bond_gap: float = 1e-6):
     """``run(kn, kt, tensile, cohesion, tan_phi) -> BTS`` at the first tensile crack of the
     flattened disc ``packing`` between glued platens. Up to it the response is linear, so
@@ -219,7 +334,7 @@ def first_crack_bts(packing, width: float = 0.01, bond_gap: float = 1e-6):
     ``P_1 / max(N_1 / N+)`` from one small elastic increment: exact and smooth in the
     parameters. A lattice of shear-plastic bonds keeps taking load after the first crack
     (``tests/test_fracture.py``): for lattices this, not the peak, is the strength measure."""
-    run, top, _ = _platen_run(packing, bond_gap, width, np.array([0.0, 1.0]))
+    run, top, _, _ = _platen_run(packing, bond_gap, width, np.array([0.0, 1.0]))
     diameter = float(2.0 * np.max(np.linalg.norm(packing.x, axis=1) + packing.r))
 
     def bts(kn, kt, tensile, cohesion, tan_phi):

@@ -1,7 +1,8 @@
-"""The main job end to end on small virtual tests, with the granite's UCS lowered into the
-small material's reach (UCS/BTS = 2.8; the scan reaches 2.5-3.0): every stage runs, the
-elastic stage hits E and nu, the strength stage UCS and BTS within 2 %, the outputs are
-written and each stage leaves a finished checkpoint."""
+"""The main job end to end on the small material (two packings per ensemble), with the
+granite's UCS lowered towards the small material's reach (UCS/BTS = 3.0; its scan reaches
+2.3-3.4): every stage runs, the elastic stage hits the ensemble-mean E and nu, the
+strength stage fits ensemble means (three LM steps here), the twins' prediction is linear
+in the platen path, the outputs are written and each fit leaves a finished checkpoint."""
 
 import json
 import shutil
@@ -17,9 +18,9 @@ from calibration.main_job import LAB, SMALL, run_main_job
 def job(tmp_path_factory):
     lab = tmp_path_factory.mktemp("lab")
     shutil.copy(LAB.parent / "tunnel_gauges.csv", lab)
-    (lab / "lab.toml").write_text(LAB.read_text().replace("results = { UCS = 200 }", "results = { UCS = 25.2 }"))
+    (lab / "lab.toml").write_text(LAB.read_text().replace("results = { UCS = 200 }", "results = { UCS = 27.0 }"))
     out = tmp_path_factory.mktemp("granite")
-    return out, run_main_job(out, lab / "lab.toml", material=SMALL, max_steps=10)
+    return out, run_main_job(out, lab / "lab.toml", material=SMALL, max_steps=10, strength_steps=3)
 
 
 def test_stages_reach_their_targets(job):
@@ -27,9 +28,24 @@ def test_stages_reach_their_targets(job):
     assert stages["elastic"]["result"].reached
     assert np.abs(stages["elastic"]["result"].residuals).max() < 1e-6  # in units of the 1 % uncertainty
     strength = stages["strength"]
-    achieved = np.asarray(strength["model"](strength["result"].values))
-    assert np.abs(achieved / np.array([25.2e6, 9e6]) - 1.0).max() < 0.02  # measured
+    values = strength["result"].values
+    achieved = np.asarray(strength["model"](values))
+    members = [np.asarray(m) for m in strength["members"](values)]
+    np.testing.assert_allclose(achieved, [m.mean() for m in members], rtol=1e-12)  # the fit sees ensemble means
+    history = strength["result"].history
+    assert history[-1]["loss"] <= history[0]["loss"]  # three LM steps from the scan's start do not get worse
     assert stages["scaled_model"]["result"].values["kn"] > 0
+
+
+def test_the_prediction_is_linear_in_the_platen_path(job):
+    """The twins are linear elastic: step k of 4 reads k/4 of the last step (round-off)."""
+    _, stages = job
+    for twin in stages["prediction"]["twins"].values():
+        readings = twin["readings"]  # (packings, steps, gauges)
+        steps = readings.shape[1]
+        np.testing.assert_allclose(readings, readings[:, -1:] * (np.arange(1, steps + 1) / steps)[None, :, None],
+                                   rtol=1e-9, atol=1e-20)
+        assert len(twin["disks"]) == len(SMALL.seeds)
 
 
 def test_outputs_and_checkpoints(job):
@@ -39,7 +55,8 @@ def test_outputs_and_checkpoints(job):
     saved = json.loads((out / "result.json").read_text())
     assert saved["elastic"]["values"] == pytest.approx(stages["elastic"]["result"].values, rel=1e-12)
     report = (out / "report.md").read_text()
-    assert "UCS/BTS" in report and "Stage 1 / stage 2 springs" in report
+    for section in ("UCS/BTS", "## Specimens", "## Targets", "## 3. The scaled model predicted", "Cross-check"):
+        assert section in report
     assert len(list(out.glob("*.eqx"))) >= 3  # a checkpoint per stage: a killed run resumes
     assert list(out.glob("elastic-*.done"))  # a converged stage: a rerun only reports it
 

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from calibration.labdata import load_lab
-from calibration.scaled_model import GAUGES, Tunnel, fhem_gauges, spfc_tunnel
+from calibration.scaled_model import GAUGES, Tunnel, fhem_gauges, spfc_tunnel, tunnel_twin
 
 LAB = Path(__file__).parents[1] / "calibration" / "examples" / "granite"
 
@@ -36,7 +36,8 @@ def test_shipped_gauge_record_is_the_fhem_answer():
 
 @pytest.fixture(scope="module")
 def spfc():
-    return spfc_tunnel(Tunnel(width=0.2, radius=0.03, steps=2), mean_radius=6e-3)
+    tunnel = Tunnel(width=0.2, radius=0.03, steps=2)
+    return spfc_tunnel(tunnel, tunnel_twin(tunnel, mean_radius=6e-3)[0])
 
 
 def test_spfc_twin_is_homogeneous_in_the_springs(spfc):

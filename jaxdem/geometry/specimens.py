@@ -99,6 +99,26 @@ class Specimen:
         return (np.flatnonzero(x[:, 1] - reach < lo[1]), np.flatnonzero(x[:, 1] + reach > hi[1]),
                 np.flatnonzero(x[:, 0] - reach < lo[0]), np.flatnonzero(x[:, 0] + reach > hi[0]))
 
+    def interior(self, margin: float = 2.0) -> tuple[np.ndarray, float]:
+        """``(mask, area)``: the disks whose centres lie at least ``margin`` mean diameters
+        inside the cut (from every cut line, the disc's rim and the opening) and the area
+        of that region (every disk of a cell)."""
+        x, d = self.packing.x, margin * 2.0 * self.packing.r.mean()
+        if self.kind == "cell":
+            return np.ones(self.packing.n, dtype=bool), self.width * self.height
+        lo, hi = np.array(self.box[:2]) + d, np.array(self.box[2:]) - d
+        inside = np.all((x >= lo) & (x <= hi), axis=1)
+        w, h = hi - lo
+        if self.kind == "rectangle":
+            return inside, float(w * h)
+        rho = np.linalg.norm(x - np.array(self.centre), axis=1)
+        if self.kind == "disc":
+            R = self.radius - d  # the inner flattened disc: a circle cut at |y| <= h / 2
+            half = min(0.5 * h, R)
+            area = 2.0 * (half * np.sqrt(R**2 - half**2) + R**2 * np.arcsin(half / R))
+            return inside & (rho <= R), float(area)
+        return inside & (rho >= self.radius + d), float(w * h - np.pi * (self.radius + d) ** 2)
+
     def scaled(self, factor: float) -> "Specimen":
         """The specimen with every length multiplied by ``factor``."""
         return Specimen(self.packing.scaled(factor), self.kind, tuple(factor * b for b in self.box),

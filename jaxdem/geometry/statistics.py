@@ -25,25 +25,30 @@ from .contacts import detect_contacts
 from .packing import Packing
 
 
-def packing_statistics(packing: Packing, contact_tol: float, cell=None, margin: float = 2.0) -> dict:
+def packing_statistics(packing: Packing, contact_tol: float, cell=None, margin: float = 2.0,
+                       interior=None) -> dict:
     """The statistics of ``packing`` (module docstring) with bonds across gaps up to
     ``contact_tol`` mean radii; ``cell``: ``(Lx, Ly)`` of a periodic packing (then every
     disk is interior); ``margin``: the interior's distance from the envelope, in mean
-    diameters.
+    diameters; ``interior``: ``(mask, area)``, the interior disks and the interior's area,
+    where the envelope's inset box is not the interior (a disc, a block with an opening:
+    :meth:`~jaxdem.geometry.Specimen.interior`).
 
     **Returns:** a dict of floats (``disks`` an int)."""
     topology = detect_contacts(packing, contact_tol=contact_tol, overlap_tol=np.inf, cell=cell)
     z = topology.coordination()[: packing.n]
     r = packing.r
-    if cell is None:
+    if cell is not None:
+        lo, hi = np.zeros(2), np.asarray(cell, dtype=np.float64)
+        inner, inner_area = np.ones(packing.n, dtype=bool), float(np.prod(hi))
+    else:
         xmin, ymin, xmax, ymax = packing.bounds()
         lo, hi = np.array([xmin, ymin]), np.array([xmax, ymax])
         inset = margin * 2.0 * r.mean()
         inner = np.all((packing.x >= lo + inset) & (packing.x <= hi - inset), axis=1)
         inner_area = np.prod(np.maximum(hi - lo - 2.0 * inset, 0.0))
-    else:
-        lo, hi = np.zeros(2), np.asarray(cell, dtype=np.float64)
-        inner, inner_area = np.ones(packing.n, dtype=bool), float(np.prod(hi))
+    if interior is not None:
+        inner, inner_area = interior
     gap = topology.gap / (0.5 * (r[topology.i] + r[topology.j]))
     return {
         "disks": int(packing.n),

@@ -1,0 +1,141 @@
+"""The main job's material: shipped specimens, one packing procedure for every specimen,
+rebuilds compared by statistics, ensembles of platen tests and their gradients."""
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import jaxdem as jd
+from calibration.main_job import SMALL
+from calibration.material import PACKINGS, Material, mean_and_spread, specimen, specimen_file, specimen_statistics
+from calibration.scaled_model import Tunnel, tunnel_twin
+from calibration.virtual_lab import PlatenEnsemble, brazilian_test, glued_platens, uniaxial_test
+from helpers import central_difference
+
+FULL = Material()
+TUNNEL = Tunnel(width=0.3, radius=0.05, squeeze=1e-4, steps=4)
+
+
+@pytest.mark.parametrize("material", [FULL, SMALL], ids=["full", "small"])
+def test_every_specimen_of_the_main_job_is_shipped(material):
+    """The main job never depends on a rebuild of a random packing: every cell, rectangle,
+    disc and twin of both materials loads from calibration/examples/granite/packings."""
+    for seed in material.seeds:
+        for kind, n in (("cell", material.cell), ("rectangle", material.specimen), ("disc", material.disc)):
+            assert specimen(kind, n, seed, material.bond_gap, material.fraction)[1] == "shipped", (kind, n, seed)
+        for radius in material.twins:
+            assert tunnel_twin(TUNNEL, radius, seed, material.bond_gap, material.fraction)[1] == "shipped"
+
+
+def test_a_specimen_saves_and_loads_bit_for_bit(tmp_path):
+    cut = jd.geometry.load_specimen(PACKINGS / specimen_file("disc", 60, 0, 0.15, 0.82))
+    cut.scaled(5e-3).save(tmp_path / "d.npz")
+    again = jd.geometry.load_specimen(tmp_path / "d.npz")
+    np.testing.assert_array_equal(again.packing.x, cut.packing.x * 5e-3)
+    assert again.box == tuple(5e-3 * b for b in cut.box) and again.radius == 5e-3 * cut.radius
+    assert again.recipe == cut.recipe and again.kind == "disc"
+    with pytest.raises(jd.errors.InvalidGeometryError, match="not a saved specimen"):
+        (tmp_path / "bad.npz").write_bytes(b"no")
+        jd.geometry.load_specimen(tmp_path / "bad.npz")
+
+
+def test_a_different_recipe_is_not_taken_from_the_shipped_files():
+    """A shipped file is used only for the recipe it was made with: a disc with other flats
+    than the shipped one of the same size and seed is built."""
+    made, origin = specimen("disc", 60, 0, 0.15, 0.82, flat=0.5)
+    assert origin == "built" and made.recipe["flat"] == 0.5
+
+
+def _statistics(kind, n, seeds, material=FULL, **shape):
+    cuts = [specimen(kind, n, seed, material.bond_gap, material.fraction, **shape)[0] for seed in seeds]
+    return [specimen_statistics(material, {"s": c})["s"] for c in cuts]
+
+
+def test_a_rebuilt_specimen_has_the_shipped_statistics():
+    """A rebuild on this CPU (another sample on another CPU) against the 8 shipped packings
+    of the same recipe: disks, fraction and coordination within 4 standard deviations (or
+    1 disk), radii uniform in 1 +- 0.3 (measured: within 2.2 std here)."""
+    shipped = _statistics("rectangle", 120, FULL.seeds)
+    rebuilt = jd.geometry.rectangle_specimen(120, FULL.bond_gap, seed=11, fraction=FULL.fraction)
+    again = specimen_statistics(FULL, {"s": rebuilt})["s"]
+    for key in ("disks", "fraction", "coordination", "interior_coordination"):
+        mean, std, _ = mean_and_spread([s[key] for s in shipped])
+        assert abs(again[key] - mean) <= 4.0 * std + (1.0 if key == "disks" else 0.0), key
+    assert again["r_max"] / again["r_min"] <= 1.3 / 0.7 + 1e-9  # uniform radii 1 +- 0.3
+    assert again["r_cv"] == pytest.approx(0.3 / np.sqrt(3.0), abs=0.03)
+    assert again["overlap"] <= 1e-9
+
+
+def test_one_material_one_procedure():
+    """Every specimen is cut from a periodic packing of one procedure, so their interiors
+    are one material: the interior coordination of cells, rectangles, discs and twins
+    agrees within 0.1 (measured over 8 packings: 4.487 cells, 4.469 rectangles, 4.481 discs
+    of 500 disks, 4.472-4.475 twins) and the interior fraction within 0.02 (a wall-relaxed
+    UCS specimen had mean coordination 3.87 against the cell's 4.5)."""
+    cells = _statistics("cell", FULL.cell, FULL.seeds[:4])
+    rectangles = _statistics("rectangle", 500, FULL.seeds[:4])
+    discs = _statistics("disc", 500, FULL.seeds[:4])
+    twins = [specimen_statistics(FULL, {"t": tunnel_twin(TUNNEL, 3.5e-3, seed, FULL.bond_gap)[0]})["t"]
+             for seed in FULL.seeds[:2]]
+    z = {name: np.mean([s["interior_coordination"] for s in group])
+         for name, group in (("cell", cells), ("rectangle", rectangles), ("disc", discs), ("twin", twins))}
+    assert max(z.values()) - min(z.values()) <= 0.1, z
+    phi_cell = np.mean([s["fraction"] for s in cells])
+    for group in (rectangles, twins):
+        assert np.mean([s["interior_fraction"] for s in group]) == pytest.approx(phi_cell, abs=0.02)
+
+
+def test_platens_grip_the_disks_at_the_cut_lines():
+    """The faces of a cut rectangle are the disks that end within one mean radius of its cut
+    lines, about two per mean diameter of face width (as many as a wall-relaxed face)."""
+    cut = specimen("rectangle", 250, 0, FULL.bond_gap, FULL.fraction)[0]
+    bottom, top, _, _ = cut.faces()
+    y, r = cut.packing.x[:, 1], cut.packing.r
+    np.testing.assert_array_equal(bottom, np.flatnonzero(y - r < cut.box[1] + r.mean()))
+    for face in (bottom, top):
+        assert 0.6 <= face.size / (cut.width / (2.0 * r.mean())) <= 1.6
+    system, faces, height, _ = glued_platens(cut, FULL.bond_gap)
+    assert height == cut.height and not np.asarray(system.free).reshape(-1, 3)[faces[1]].any()
+
+
+@pytest.fixture(scope="module")
+def ensemble():
+    material = FULL
+    specimens, _ = material.strength_specimens("rectangle", 60, seeds=(0, 1))
+    args = (8.7e10, 3.0e10, 3e5, 2e6, material.tan_phi)
+    return PlatenEnsemble(specimens, uniaxial_test, material.bond_gap, material.width).locate(*args), args
+
+
+def test_an_ensemble_runs_its_members_in_one_program(ensemble):
+    """The lax.map over the padded members gives each member's own run to round-off
+    (measured 1e-15)."""
+    platens, args = ensemble
+    together = np.asarray(platens.strengths(*args))
+    alone = np.array([float(t.strength(t(*args))) for t in platens.tests])
+    np.testing.assert_allclose(together, alone, rtol=1e-12)
+
+
+def test_the_gradient_of_the_ensemble_mean_matches_central_differences(ensemble):
+    """d(mean UCS)/d(k_n) and d/dN+ by the adjoint against central differences (h = 1e-5
+    relative; measured agreement 1e-7)."""
+    platens, (kn, kt, tensile, cohesion, tan_phi) = ensemble
+
+    def mean_ucs(kn_, tensile_):
+        return jnp.mean(platens.strengths(kn_, kt, tensile_, cohesion, tan_phi))
+
+    value = jax.jit(mean_ucs)
+    grad = jax.jit(jax.grad(mean_ucs, argnums=(0, 1)))(kn, tensile)
+    fd_kn = float(central_difference(lambda v: value(v, tensile), kn, 1e-5))
+    fd_t = float(central_difference(lambda v: value(kn, v), tensile, 1e-5))
+    assert float(grad[0]) == pytest.approx(fd_kn, rel=1e-5)
+    assert float(grad[1]) == pytest.approx(fd_t, rel=1e-5)
+
+
+def test_a_brazilian_ensemble_reads_the_bts_of_each_disc():
+    specimens, _ = FULL.strength_specimens("disc", 60, seeds=(0, 1))
+    args = (8.7e10, 3.0e10, 3e5, 2e6, FULL.tan_phi)
+    platens = PlatenEnsemble(specimens, brazilian_test, FULL.bond_gap, FULL.width).locate(*args)
+    test = platens.tests[1]
+    assert test.diameter == pytest.approx(2.0 * specimens[1].radius, rel=1e-15)
+    assert float(platens.strengths(*args)[1]) == pytest.approx(float(test.strength(test(*args))), rel=1e-12)
