@@ -37,6 +37,8 @@ from pathlib import Path
 import jax.numpy as jnp
 import numpy as np
 
+from jaxdem.errors import JaxdemError
+
 from .fit import fit
 from .labdata import LabDataError, load_lab
 from .material import RATIO_SCAN, Material, mean_and_spread, specimen, specimen_statistics
@@ -135,12 +137,18 @@ def run_main_job(out, lab=LAB, material: Material = Material(), tunnel: Tunnel |
     lab_gauges = np.stack([gauge_lab.curve[g] for g in GAUGES], axis=1)
     twins = {}
     for radius in material.twins:
-        made = [tunnel_twin(tunnel, radius, seed, material.bond_gap, material.fraction) for seed in material.seeds]
-        runs = [spfc_tunnel(tunnel, twin, material.bond_gap)[0] for twin, _ in made]
-        twins[radius] = {"specimens": [twin for twin, _ in made], "runs": runs,
+        made, runs, mechanisms = [], [], []
+        for seed in material.seeds:
+            twin, origin = tunnel_twin(tunnel, radius, seed, material.bond_gap, material.fraction)
+            try:
+                runs.append(spfc_tunnel(tunnel, twin, material.bond_gap)[0])
+                made.append((twin, origin))
+            except JaxdemError as err:  # a packing whose cut leaves a mechanism: named, left out, reported
+                mechanisms.append(f"seed {seed}: {type(err).__name__}")
+        twins[radius] = {"specimens": [twin for twin, _ in made], "runs": runs, "left_out": mechanisms,
                          "readings": np.stack([np.asarray(run(kn, kt)) for run in runs])}
         origins[f"twin, r = {radius * 1e3:g} mm"] = [origin for _, origin in made]
-    stages["prediction"] = {"name": "prediction", "twins": {r: {"readings": t["readings"],
+    stages["prediction"] = {"name": "prediction", "twins": {r: {"readings": t["readings"], "left_out": t["left_out"],
                                                                 "disks": [s.packing.n for s in t["specimens"]]}
                                                             for r, t in twins.items()}}
 

@@ -145,7 +145,11 @@ def write_main_job_report(out: Path, stages: dict, summary: dict, material, tunn
         for k in range(len(GAUGES)):
             mean, std, _ = mean_and_spread(last[:, k])
             cells.append(f"{mean:.4g} +- {std:.2g} ({mean / lab_g[-1, k] - 1.0:+.1%})")
-        lines.append(f"| r = {radius * 1e3:g} mm | {_pm(twin['disks'])} | " + " | ".join(cells) + " |")
+        lines.append(f"| r = {radius * 1e3:g} mm ({len(twin['disks'])} packings) | {_pm(twin['disks'])} | "
+                     + " | ".join(cells) + " |")
+    left_out = [f"r = {r * 1e3:g} mm, {note}" for r, t in twins.items() for note in t.get("left_out", [])]
+    if left_out:
+        lines += ["", "Twins left out (their cut leaves a mechanism, a named error): " + "; ".join(left_out) + "."]
     e1 = summary["elastic_of_cross_check"].mean(axis=0)
     lines += ["", "## 4. Cross-check: springs fitted to the gauges directly", "", s_x.table(), "",
               f"Gauge springs / E-nu springs: k_n {s_x.values['kn'] / s_e.values['kn']:.3f}, "

@@ -115,6 +115,9 @@ def spfc_tunnel(tunnel: Tunnel, specimen, bond_gap: float = 0.05):
     packing = specimen.packing
     system, (_, top, _, _), _, _ = glued_platens(specimen, bond_gap)
     check_supports(system, jd.spfc_params(system, 1.0, 1.0))  # named errors, not NaN, for loose disks
+    squeezed = np.zeros((system.n_bodies, 3))
+    squeezed[top, 1] = -1.0
+    jd.solve.solve(system, jd.spfc_params(system, 1.0, 1.0, prescribed=squeezed))  # a mechanism: a named error
     distance = np.linalg.norm(packing.x[None] - tunnel.gauge_points()[:, None], axis=2)
     nearest = np.argsort(distance, axis=1)[:, :GAUGE_DISKS]  # on the opening's surface, about its point
     weights = np.zeros((4, packing.n))
