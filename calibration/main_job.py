@@ -41,7 +41,7 @@ from jaxdem.errors import JaxdemError
 
 from .fit import fit
 from .labdata import LabDataError, load_lab
-from .material import RATIO_SCAN, Material, mean_and_spread, specimen, specimen_statistics
+from .material import RATIO_SCAN, Material, specimen, specimen_statistics
 from .parameters import Parameter, ParameterSet
 from .scaled_model import GAUGES, Tunnel, spfc_tunnel, tunnel_twin
 from .virtual_lab import PlatenEnsemble, brazilian_test, periodic_elastic_test, uniaxial_test
@@ -232,8 +232,7 @@ def fit_strengths(ucs, bts, kn, kt, tan_phi, target, sigma, start, out, max_step
     targets = {"UCS t (N/m)": float(target[0]), "BTS t (N/m)": float(target[1])}
     for attempt in range(RELOCATIONS):
         located(start)
-        weights = jnp.sqrt(jnp.asarray(sigma) ** 2 + jnp.asarray(
-            [mean_and_spread(m)[2] if len(m) > 1 else 0.0 for m in map(np.asarray, members(start))]) ** 2)
+        weights = _with_ensemble_error(sigma, np.stack([np.asarray(m) for m in members(start)], axis=1))
         bonds = ParameterSet(tuple(Parameter(k, v, "log") for k, v in start.items()))
         stage = _stage(f"strength{attempt}", lambda p: (strengths(p) - target) / weights, bonds, targets, out,
                        max_steps, key, stall=STALL)

@@ -169,7 +169,7 @@ class PlatenTest:
                                                                   **padding)
         self.coarse = _platen_run(specimen, bond_gap, width, np.linspace(0.0, 1.0, len(self.fractions)),
                                   **padding)[0]
-        self.specimen, self.packing = specimen, disks_of(specimen)
+        self.packing = disks_of(specimen)
         self.width, self.bond_gap, self.travel = width, bond_gap, None
 
     def locate(self, kn, kt, tensile, cohesion, tan_phi, upto: float = 10.0) -> "PlatenTest":
