@@ -12,9 +12,10 @@ tests and then asked to predict the scaled model:
 1. ``elastic``: ``k_n, k_t`` so that the *mean* E and nu over an ensemble of periodic
    cells (one per packing seed) are the lab's;
 2. ``strength``: bond ``N+, c`` (springs of stage 1, friction fixed) so that the *mean*
-   UCS and BTS over ensembles of rectangles and discs are the lab's
-   (:class:`~calibration.virtual_lab.PlatenEnsemble`: one compiled program per ensemble,
-   the gradient that of the mean);
+   UCS and BTS over ensembles of rectangles and discs are the lab's: the exact strengths
+   of the hard brittle bond law with friction on closed cracks
+   (:class:`~calibration.strength_study.StrengthEnsemble`, :mod:`jaxdem.solve.brittle_peak`:
+   one compiled program per ensemble, the gradient that of the mean);
 3. ``prediction``: the scaled model's twins (an ensemble per resolution) with the stage-1
    springs, gauge by gauge against the lab record, with the ensemble's spread;
 4. ``scaled_model``: the cross-check: ``k_n, k_t`` fitted to the gauges directly (mean of
@@ -44,17 +45,17 @@ from .labdata import LabDataError, load_lab
 from .material import RATIO_SCAN, Material, specimen, specimen_statistics
 from .parameters import Parameter, ParameterSet
 from .scaled_model import GAUGES, Tunnel, spfc_tunnel, tunnel_twin
-from .virtual_lab import PlatenEnsemble, brazilian_test, periodic_elastic_test, uniaxial_test
+from .strength_study import StrengthEnsemble
+from .virtual_lab import periodic_elastic_test
 
 LAB = Path(__file__).parent / "examples" / "granite" / "lab.toml"
-RELOCATIONS = 3  # strength fits, each on platen paths located at the previous fit's bonds
-STALL = 1e-2  # strength fits stop when five steps gain less than this: their peaks are resolved to ~1 %
-STRENGTH_STEPS = 10  # LM steps per strength fit (an ensemble step costs ~50 s at 120 disks, 8 packings)
+STALL = 1e-3  # the strength fit stops when five steps gain less than this (the peaks are piecewise smooth)
+STRENGTH_STEPS = 30  # LM steps of the strength fit (a step of both 8-packing ensembles: ~3 s at 1 000 disks)
 PREDICTION_GOAL = 0.05  # a gauge is predicted when the ensemble mean is within this of the lab
 
 
 # smaller virtual tests, for the test suite and ``--small``
-SMALL = Material(cell=150, specimen=40, disc=40, seeds=(0, 1), ratios=(0.3, 1.0), twins=(8e-3,), resolution=0.03)
+SMALL = Material(cell=150, specimen=40, disc=40, seeds=(0, 1), ratios=(0.3, 1.0), twins=(8e-3,))
 
 
 def _find(tests, kind, keys):
@@ -121,9 +122,8 @@ def run_main_job(out, lab=LAB, material: Material = Material(), tunnel: Tunnel |
     # 2. bond strengths from UCS and BTS: the means over rectangles and discs of every packing
     rectangles, origins["UCS rectangle"] = material.strength_specimens("rectangle")
     discs, origins["Brazilian disc"] = material.strength_specimens("disc")
-    options = dict(width=material.width, resolution=material.resolution)
-    ucs = PlatenEnsemble(rectangles, uniaxial_test, material.bond_gap, **options)
-    bts = PlatenEnsemble(discs, brazilian_test, material.bond_gap, **options)
+    ucs = StrengthEnsemble(rectangles, "uniaxial", material.bond_gap)
+    bts = StrengthEnsemble(discs, "brazilian", material.bond_gap)
     strength_target = jnp.array([ucs_lab.results["UCS"], bts_lab.results["BTS"]]) * thickness
     sigma_s = jnp.array([ucs_lab.uncertainty["UCS"], bts_lab.uncertainty["BTS"]]) * strength_target
     # start: a bond whose force N+ over the disk's cross-section 2 r t matches the BTS, c = 2 N+
@@ -174,8 +174,7 @@ def run_main_job(out, lab=LAB, material: Material = Material(), tunnel: Tunnel |
         "elastic_of_cross_check": np.asarray(elastic(*springs_x)),
         "strengths": dict(zip(("UCS", "BTS"), map(np.asarray, stages["strength"]["members"](bonds)))),
         "strength_target": np.asarray(strength_target),
-        "curves": {name: [_curve(test, r) for test, r in zip(ensemble.tests, stages["strength"]["results"][name])]
-                   for name, ensemble in (("uniaxial", ucs), ("Brazilian", bts))},
+        "curves": {name: _curves(info) for name, info in stages["strength"]["results"].items()},
         "statistics": {name: [specimen_statistics(material, {name: s})[name] for s in group]
                        for name, group in specimens.items()},
         "origins": {name: list(o) for name, o in origins.items()},
@@ -194,65 +193,56 @@ def material_cell(material: Material, seed: int):
 def fit_strengths(ucs, bts, kn, kt, tan_phi, target, sigma, start, out, max_steps, key="strength",
                   ratios=RATIO_SCAN):
     """Fit the bond strengths ``tensile, cohesion`` (log) so that the ensemble means of the
-    virtual tests ``ucs`` and ``bts`` (:class:`~calibration.virtual_lab.PlatenEnsemble`)
-    give ``target`` (UCS, BTS) within ``sigma`` (the lab's; the ensembles' standard errors
-    are added in quadrature), springs ``kn, kt`` fixed. Returns the stage dict (with
-    ``model``: bonds -> mean (UCS, BTS), ``results``: every member's incremental run at the
-    fitted bonds, ``{"uniaxial": [...], "Brazilian": [...]}``, ``ratio_scan`` and
-    ``relocations``).
+    exact brittle strengths ``ucs`` and ``bts``
+    (:class:`~calibration.strength_study.StrengthEnsemble`) give ``target`` (UCS, BTS)
+    within ``sigma`` (the lab's; the ensembles' standard errors are added in quadrature),
+    springs ``kn, kt`` fixed. Returns the stage dict (with ``model``: bonds -> mean (UCS,
+    BTS), ``members``: bonds -> both ensembles' strengths, ``results``: every member's
+    :class:`~jaxdem.solve.brittle_peak.PeakInfo` at the fitted bonds, ``{"uniaxial": ...,
+    "Brazilian": ...}``, and ``ratio_scan``).
 
-    The peak loads are only piecewise smooth in the bonds (a bond more or less breaks
-    before the peak), so a local fit from a poor start stalls. The start comes from
-    homogeneity instead: scaling both strengths by ``s`` scales UCS and BTS by ``s``
-    (the platen paths follow), so UCS/BTS depends on ``N+ / c`` alone. A scan of
-    ``ratios`` of ``N+ / c`` (each on located paths) picks the one whose mean
-    UCS/BTS is closest to the lab's, ``s`` then matches the BTS, and Levenberg-Marquardt
-    polishes both, on paths located again at each fit's result until every member's peak
-    lies inside its path (at most :data:`RELOCATIONS` fits).
+    The peaks are piecewise smooth in the bonds (a bond more or less breaks before the
+    peak), so a local fit from a poor start stalls. The start comes from homogeneity:
+    scaling both strengths by ``s`` scales every peak by ``s`` exactly (the break
+    sequence is unchanged), so UCS/BTS depends on ``N+ / c`` alone. A scan of ``ratios``
+    picks the ``N+ / c`` whose mean UCS/BTS is closest to the lab's, ``s`` then matches the
+    BTS, and Levenberg-Marquardt polishes both.
     """
 
     def members(p):
         args = (kn, kt, p["tensile"], p["cohesion"], tan_phi)
-        return ucs.strengths(*args), bts.strengths(*args)
+        return ucs(*args), bts(*args)
 
     def strengths(p):
         return jnp.stack([jnp.mean(m) for m in members(p)])
 
-    def located(bonds):
-        for ensemble in (ucs, bts):
-            ensemble.locate(kn, kt, bonds["tensile"], bonds["cohesion"], tan_phi)
-        return np.asarray(strengths(bonds))
-
     scale = max(start.values())
-    scan = [(ratio, located({"tensile": ratio * scale, "cohesion": scale})) for ratio in ratios]
+    scan = [(ratio, np.asarray(strengths({"tensile": ratio * scale, "cohesion": scale}))) for ratio in ratios]
     goal = float(target[0] / target[1])
     ratio, (_, bts_there) = min(scan, key=lambda item: abs(np.log(item[1][0] / item[1][1] / goal)))
     scale *= float(target[1]) / bts_there
     start = {"tensile": ratio * scale, "cohesion": scale}
     targets = {"UCS t (N/m)": float(target[0]), "BTS t (N/m)": float(target[1])}
-    for attempt in range(RELOCATIONS):
-        located(start)
-        weights = _with_ensemble_error(sigma, np.stack([np.asarray(m) for m in members(start)], axis=1))
-        bonds = ParameterSet(tuple(Parameter(k, v, "log") for k, v in start.items()))
-        stage = _stage(f"strength{attempt}", lambda p: (strengths(p) - target) / weights, bonds, targets, out,
-                       max_steps, key, stall=STALL)
-        start = stage["result"].values
-        args = (kn, kt, start["tensile"], start["cohesion"], tan_phi)
-        results = {name: [test(*args) for test in ensemble.tests] for name, ensemble in
-                   (("uniaxial", ucs), ("Brazilian", bts))}
-        if all(test.bracketed(r) for ensemble, name in ((ucs, "uniaxial"), (bts, "Brazilian"))
-               for test, r in zip(ensemble.tests, results[name])):
-            break
+    weights = _with_ensemble_error(sigma, np.stack([np.asarray(m) for m in members(start)], axis=1))
+    bonds = ParameterSet(tuple(Parameter(k, v, "log") for k, v in start.items()))
+    stage = _stage("strength", lambda p: (strengths(p) - target) / weights, bonds, targets, out, max_steps, key,
+                   stall=STALL)
+    fitted = stage["result"].values
+    args = (kn, kt, fitted["tensile"], fitted["cohesion"], tan_phi)
+    results = {"uniaxial": ucs.info(*args), "Brazilian": bts.info(*args)}
     scan = [(r, float(u / b)) for r, (u, b) in scan]
-    return dict(stage, model=strengths, members=members, results=results, relocations=attempt, ratio_scan=scan,
+    return dict(stage, model=strengths, members=members, results=results, ratio_scan=scan,
                 weights=np.asarray(weights))
 
 
-def _curve(test, result):
-    """``(platen displacement, load, bracketed)`` over the converged increments."""
-    ok = np.asarray(result.converged)
-    return (-np.asarray(result.U[:, test.top[0], 1])[ok], np.asarray(test.load(result))[ok],
-            test.bracketed(result))
+def _curves(info) -> list:
+    """``(platen displacement, load, bracketed)`` of every member: the load at each break
+    of the saw-tooth search (:class:`~jaxdem.solve.brittle_peak.PeakInfo`)."""
+    curves = []
+    for load, travel, bracketed in zip(np.asarray(info.load), np.asarray(info.multiplier), np.asarray(info.bracketed)):
+        ok = np.isfinite(load)
+        curves.append((travel[ok], load[ok], bool(bracketed)))
+    return curves
 
 
 def _write(out, stages, summary, material, tunnel, elastic_target):

@@ -55,27 +55,23 @@ def specimen_file(kind, n, seed, bond_gap, fraction) -> str:
 @dataclass(frozen=True)
 class Material:
     """The bonded-disk material (module docstring): disks of ``mean_radius`` (m), bonds
-    across gaps up to ``bond_gap`` mean radii, friction ``tan_phi``, smoothing ``width``
-    of the bond law; ``cell``, ``specimen`` and ``disc`` are the disk counts of the
+    across gaps up to ``bond_gap`` mean radii, friction ``tan_phi`` (of the bonds' Mohr-Coulomb
+    line and of closed cracks); ``cell``, ``specimen`` and ``disc`` are the disk counts of the
     periodic cell and of the UCS rectangle (height 2 widths) and Brazilian disc, ``seeds``
     the packings of the strength ensembles (UCS and BTS are matched in the mean over
     them); ``ratios``: the ``N+ / c`` scanned for the start of the strength fit;
-    ``twins``: the mean disk radii (m) of the scaled model's twins, coarsest first;
-    ``resolution``: the platen increments about the peak, in units of its strain
-    (:class:`~calibration.virtual_lab.PlatenTest`)."""
+    ``twins``: the mean disk radii (m) of the scaled model's twins, coarsest first."""
 
     mean_radius: float = 5e-3
     bond_gap: float = 0.15
     tan_phi: float = 0.5
-    width: float = 0.05
     fraction: float = 0.82
     cell: int = 3000
-    specimen: int = 120
-    disc: int = 120
+    specimen: int = 1000
+    disc: int = 1000
     seeds: tuple = tuple(range(8))
     ratios: tuple = RATIO_SCAN
     twins: tuple = (5e-3, 3.5e-3, 2.5e-3)
-    resolution: float = 0.01
 
     def periodic_cell(self, seed: int | None = None):
         """``(topology, origin)``: the contact topology of the periodic cell (mean radius 1;

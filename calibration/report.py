@@ -86,8 +86,9 @@ def write_main_job_report(out: Path, stages: dict, summary: dict, material, tunn
     lines = ["# Main job: SPFC springs and bonds of Lac du Bonnet granite, then the scaled model predicted", "",
              f"Material: random disks of mean radius {material.mean_radius * 1e3:g} mm (uniform +-30 %), every "
              f"specimen cut by disk centres from periodic packings jammed at area fraction {material.fraction}, "
-             f"bond gap {material.bond_gap} radii, friction tan phi = {material.tan_phi}, smoothing width "
-             f"{material.width}. Ensembles of {K} packings (seeds {list(material.seeds)}); a target is matched by "
+             f"bond gap {material.bond_gap} radii, friction tan phi = {material.tan_phi} (bonds and closed cracks); "
+             "strengths of the hard brittle law, exact (saw-tooth search, jaxdem.solve.brittle_peak). "
+             f"Ensembles of {K} packings (seeds {list(material.seeds)}); a target is matched by "
              "the ensemble mean, weighted by the lab uncertainty and the ensemble's standard error together.", "",
              "| stage | fitted | targets | error of the fitted model | steps | evaluations | time (s) | outcome |",
              "| --- | --- | --- | --- | ---: | ---: | ---: | --- |"]
@@ -127,10 +128,10 @@ def write_main_job_report(out: Path, stages: dict, summary: dict, material, tunn
         lines.append(f"| {name} t (N/m) | {mean:.4g} +- {std:.3g} | {se:.3g} | {abs(std / mean):.1%} | "
                      f"{target[k]:.4g} | {', '.join(f'{v:.3g}' for v in strengths[name])} |")
     curves = summary["curves"]
-    lines += ["", "UCS/BTS: lab {:.1f}, model (means) {:.2f}; peaks inside the platen paths: {}.".format(
-        target[0] / target[1], mean_s[0] / mean_s[1],
-        {k: f"{sum(bool(c[2]) for c in v)}/{len(v)}" for k, v in curves.items()})
-        + f" Platen paths relocated {stages['strength'].get('relocations', 0)} time(s).", "",
+    lines += ["", "UCS/BTS: lab {:.1f}, model (means) {:.2f}; searches run until the load fell 30 % below the peak "
+              "(the others stopped earlier, at a cycling crack state): {}."
+              .format(target[0] / target[1], mean_s[0] / mean_s[1],
+                      {k: f"{sum(bool(c[2]) for c in v)}/{len(v)}" for k, v in curves.items()}), "",
         "Mean UCS/BTS of the material against N+/c (the scan that starts the fit; scaling both strengths "
         "scales both tests):", "", "| N+/c | " + " | ".join(f"{r:g}" for r, _ in stages["strength"]["ratio_scan"])
         + " |", "| --- |" + " ---: |" * len(stages["strength"]["ratio_scan"]),

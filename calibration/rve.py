@@ -10,6 +10,9 @@ specimens of :mod:`calibration.material`, shipped or built), at fixed springs an
 - ``UCS``: the peak axial stress of the rectangle (height 2 widths) between glued platens;
 - ``BTS``: ``2 P / (pi D)`` of the Brazilian disc;
 
+(both the exact strengths of the hard brittle bond law with friction on closed cracks,
+:mod:`jaxdem.solve.brittle_peak`),
+
 each as mean, standard deviation and standard error over the seeds, the scatter relative
 to the mean (the coefficient of variation) set against the lab's uncertainty. A size is
 representative for a property when its coefficient of variation is below the lab's
@@ -28,11 +31,11 @@ from pathlib import Path
 import numpy as np
 
 from .material import Material, mean_and_spread, specimen
-from .virtual_lab import brazilian_test, ensemble_tests, periodic_elastic_test, uniaxial_test
+from .virtual_lab import periodic_elastic_test
 
-REFERENCE = {"kn": 8.7e10, "kt": 3.0e10, "tensile": 3e5, "cohesion": 2e6}  # N/m, N/m, N, N (unit thickness)
+REFERENCE = {"kn": 9.24e10, "kt": 3.2e10, "tensile": 4.8e5, "cohesion": 8.4e5}  # N/m, N/m, N, N: the main job's bonds
 CELL_SIZES = (100, 300, 1000, 3000)
-STRENGTH_SIZES = (60, 120, 250, 500)
+STRENGTH_SIZES = (60, 120, 250, 500, 1000, 2000)
 PROPERTIES = ("E", "nu", "UCS", "BTS")
 
 
@@ -48,17 +51,22 @@ def _elastic(material: Material, size: int, seed: int, values: dict) -> dict:
 
 
 def _strengths(material: Material, prop: str, size: int, values: dict, seeds) -> list[dict]:
-    """UCS or BTS of the ``seeds`` specimens of one size: one ensemble, one compilation."""
-    kind, make = ("rectangle", uniaxial_test) if prop == "UCS" else ("disc", brazilian_test)
+    """UCS or BTS of the ``seeds`` specimens of one size: the exact strengths of the hard
+    brittle law with friction on closed cracks (:class:`~calibration.strength_study.StrengthEnsemble`),
+    one ensemble, one compilation."""
+    from .strength_study import StrengthEnsemble
+
+    kind, test = ("rectangle", "uniaxial") if prop == "UCS" else ("disc", "brazilian")
     specimens, origins = material.strength_specimens(kind, size, seeds)
     args = (values["kn"], values["kt"], values["tensile"], values["cohesion"], material.tan_phi)
-    runs = []
-    for test, origin in zip(ensemble_tests(specimens, make, material.bond_gap, width=material.width), origins):
-        start = time.perf_counter()
-        result = test.locate(*args)(*args)
-        runs.append({prop: float(test.strength(result)), "bracketed": bool(test.bracketed(result)),
-                     "disks": test.packing.n, "origin": origin, "seconds": time.perf_counter() - start})
-    return runs
+    ensemble = StrengthEnsemble(specimens, test, material.bond_gap)
+    start = time.perf_counter()
+    strengths, info = ensemble(*args), ensemble.info(*args)
+    seconds = (time.perf_counter() - start) / len(specimens)
+    return [{prop: float(v), "bracketed": bool(b), "breaks": int(k), "disks": s.packing.n, "origin": origin,
+             "seconds": seconds}
+            for v, b, k, s, origin in zip(np.asarray(strengths), np.asarray(info.bracketed), np.asarray(info.breaks),
+                                          specimens, origins)]
 
 
 def run_rve(out, material: Material = Material(), cell_sizes=CELL_SIZES, strength_sizes=STRENGTH_SIZES,
@@ -100,7 +108,7 @@ def run_rve(out, material: Material = Material(), cell_sizes=CELL_SIZES, strengt
         rows.append({"property": prop, "size": size, "disks": float(np.mean([r["disks"] for r in runs])),
                      "mean": mean, "std": std, "se": se, "cv": abs(std / mean),
                      "lab": lab_uncertainty[prop], "representative": abs(std / mean) <= lab_uncertainty[prop],
-                     "bracketed": all(r.get("bracketed", True) for r in runs),
+                     "bracketed": sum(r.get("bracketed", True) for r in runs),
                      "shipped": sum(r["origin"] == "shipped" for r in runs),
                      "seconds": float(np.mean([r["seconds"] for r in runs])),
                      "values": [r[prop] for r in runs]})
@@ -131,8 +139,8 @@ def rve_table(study: dict) -> str:
              "| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | --- | ---: |"]
     for r in study["rows"]:
         flag = "yes" if r["representative"] else "no"
-        if not r["bracketed"]:
-            flag += " (a peak outside its path)"
+        if r["bracketed"] < len(r["values"]):
+            flag += f" ({len(r['values']) - r['bracketed']} searches stopped before a 30 % drop: a cycling crack state or 400 breaks)"
         lines.append(f"| {r['property']} | {r['size']} | {r['disks']:.0f} | {r['mean']:.4g} | {r['std']:.3g} | "
                      f"{r['se']:.3g} | {100 * r['cv']:.1f} % | {100 * r['lab']:.0f} % | {flag} | {r['seconds']:.2f} |")
     found = smallest_representative(study)

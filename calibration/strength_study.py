@@ -80,6 +80,22 @@ class BrittleSpecimen(eqx.Module):
             reading=lambda sol: self.direction * jnp.sum(self.top * sol.reaction[:, 1]), steps=self.steps,
             prescribed=self.unit, breakable=self.breakable, update=update, flexibility=flexibility)
 
+    def peak(self, kn, kt, tensile, cohesion, tan_phi, tan_phi_r=None):
+        """``(strength, info)`` of the hard brittle law with Coulomb friction ``tan_phi_r``
+        (default ``tan_phi``) on closed cracks, exactly
+        (:func:`~jaxdem.solve.brittle_peak.brittle_strength`: the break sequence searched
+        on the host up to ``steps`` breaks, the peak's value and gradient from one solve);
+        a pure function of the parameters and of the specimen's arrays, so that stacked
+        specimens run under ``vmap``."""
+        from jaxdem.solve.brittle_peak import brittle_strength
+
+        weights = jnp.zeros((self.system.n_bodies, self.system.dpb), self.system.dtype)
+        weights = weights.at[:, 1].set(self.direction * self.top)
+        peak, info = brittle_strength(self.system, weights, self.unit, kn, kt, tensile, cohesion, tan_phi,
+                                      tan_phi if tan_phi_r is None else tan_phi_r, breakable=self.breakable,
+                                      max_breaks=self.steps)
+        return self.stress_per_load * peak, info
+
     def flexibility(self, kn, kt):
         """:func:`~jaxdem.solve.sequential.flexibility_matrix` of the specimen (jitted)."""
         return eqx.filter_jit(flexibility_matrix)(self.system, kn, kt)
@@ -161,6 +177,32 @@ def specimen_ensemble(packings, kind: str, bond_gap: float = 0.15, steps: int = 
         except jd.errors.JaxdemError as exc:
             raise type(exc)(f"packing {index}: {exc}") from exc
     return jax.tree.map(lambda *a: jnp.stack(a), *specimens)
+
+
+class StrengthEnsemble:
+    """The exact brittle strengths (:meth:`BrittleSpecimen.peak`) of one test on the
+    specimens of several packings of one material (:func:`specimen_ensemble`: padded to
+    one shape, stacked, run under one ``lax.map``): ``ensemble(kn, kt, tensile, cohesion, tan_phi)`` gives the
+    ``(K,)`` strengths, a jitted function whose gradient (of their mean, say) is ``K``
+    adjoint solves; :meth:`info` the members' :class:`~jaxdem.solve.brittle_peak.PeakInfo`
+    (breaks, bracketed, the saw-tooth curves)."""
+
+    def __init__(self, specimens, kind: str, bond_gap: float, steps: int = 400):
+        self.stacked = specimen_ensemble(specimens, kind, bond_gap, steps)
+        self.kind = kind
+        # lax.map, not vmap: the members' sparsity patterns differ, and KLU batches one pattern only
+        self._run = jax.jit(lambda stacked, *law: jax.lax.map(lambda s: s.peak(*law), stacked))
+
+    def __len__(self) -> int:
+        return int(self.stacked.stress_per_load.shape[0])
+
+    def __call__(self, kn, kt, tensile, cohesion, tan_phi, tan_phi_r=None):
+        return self._run(self.stacked, kn, kt, tensile, cohesion, tan_phi,
+                         tan_phi if tan_phi_r is None else tan_phi_r)[0]
+
+    def info(self, kn, kt, tensile, cohesion, tan_phi, tan_phi_r=None):
+        return self._run(self.stacked, kn, kt, tensile, cohesion, tan_phi,
+                         tan_phi if tan_phi_r is None else tan_phi_r)[1]
 
 
 def tension_strip(nx: int, ny: int, steps: int = 64) -> BrittleSpecimen:

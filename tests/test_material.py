@@ -28,6 +28,48 @@ def test_every_specimen_of_the_main_job_is_shipped(material):
             assert tunnel_twin(TUNNEL, radius, seed, material.bond_gap, material.fraction)[1] == "shipped"
 
 
+def _zero_modes(packing, bond_gap):
+    """Zero eigenvalues of the free bonded assembly (unit springs, 3 DOF per disk)."""
+    from scipy.sparse.linalg import eigsh
+
+    system = jd.spfc_system(jd.detect_contacts(packing, contact_tol=bond_gap))
+    values = jd.spfc_params(system, 1.0, 1.0)
+    K = system.pattern.to_scipy(system.pattern.assemble(system.stiffness_blocks(
+        jnp.stack([values.kn, values.kt], axis=1))))
+    scale = K.diagonal().max()
+    eig = eigsh(K, k=8, sigma=-1e-6 * scale, which="LM", v0=np.ones(K.shape[0]), return_eigenvectors=False)
+    return int(np.sum(eig < 1e-9 * scale))
+
+
+@pytest.mark.parametrize("name", ["rectangle-n1000-gap0.15-phi0.82-seed0.npz", "disc-n1000-gap0.15-phi0.82-seed2.npz",
+                                  "rectangle-n60-gap0.15-phi0.82-seed5.npz", "tunnel-n912-gap0.15-phi0.82-seed2.npz"])
+def test_shipped_specimens_have_no_mechanism(name):
+    """Only the 3 rigid-body modes of the free assembly have zero energy (chains of two-bond
+    disks, which make the stiffness singular whatever the supports, were pruned:
+    ``remove_mechanisms``; the last three of these had one before), and pruning again
+    changes nothing."""
+    cut = jd.geometry.load_specimen(PACKINGS / name)
+    assert _zero_modes(cut.packing, FULL.bond_gap) == 3
+    assert jd.geometry.remove_mechanisms(cut.packing, FULL.bond_gap).n == cut.packing.n
+
+
+def test_a_chain_of_two_bond_disks_is_pruned():
+    """A lattice block with a three-disk bridge over its top row (each bridge disk on two
+    bonds: 9 DOF, 8 constraints) loses the bridge and keeps the block."""
+    block = jd.triangular_packing(8, 4)
+    x, r = block.x, block.r
+    row = np.flatnonzero(np.isclose(x[:, 1], x[:, 1].max()))
+    top = x[row[np.argmin(x[row, 0])]]  # the top row's first disk; the row goes on at +2, +4
+    c, s = np.cos(np.radians(20.0)), np.sin(np.radians(20.0))
+    bridge = top + np.array([[0.0, 2.0], [2 * c, 2.0 + 2 * s], [4 * c, 2.0]])  # on disk 0, then on disk 2 (gap 0.014)
+    packing = jd.geometry.Packing(np.vstack([x, bridge]), np.concatenate([r, np.ones(3)]))
+    counts = jd.detect_contacts(packing, contact_tol=0.05).coordination()
+    assert (counts[-3:] == 2).all()  # every bridge disk on two bonds: remove_floating keeps them
+    assert _zero_modes(packing, 0.05) == 4
+    kept = jd.geometry.remove_mechanisms(packing, 0.05)
+    assert kept.n == block.n and _zero_modes(kept, 0.05) == 3
+
+
 def test_a_specimen_saves_and_loads_bit_for_bit(tmp_path):
     cut = jd.geometry.load_specimen(PACKINGS / specimen_file("disc", 60, 0, 0.15, 0.82))
     cut.scaled(5e-3).save(tmp_path / "d.npz")
@@ -104,7 +146,7 @@ def ensemble():
     material = FULL
     specimens, _ = material.strength_specimens("rectangle", 60, seeds=(0, 1))
     args = (8.7e10, 3.0e10, 3e5, 2e6, material.tan_phi)
-    return PlatenEnsemble(specimens, uniaxial_test, material.bond_gap, material.width).locate(*args), args
+    return PlatenEnsemble(specimens, uniaxial_test, material.bond_gap).locate(*args), args
 
 
 def test_an_ensemble_runs_its_members_in_one_program(ensemble):
@@ -135,7 +177,29 @@ def test_the_gradient_of_the_ensemble_mean_matches_central_differences(ensemble)
 def test_a_brazilian_ensemble_reads_the_bts_of_each_disc():
     specimens, _ = FULL.strength_specimens("disc", 60, seeds=(0, 1))
     args = (8.7e10, 3.0e10, 3e5, 2e6, FULL.tan_phi)
-    platens = PlatenEnsemble(specimens, brazilian_test, FULL.bond_gap, FULL.width).locate(*args)
+    platens = PlatenEnsemble(specimens, brazilian_test, FULL.bond_gap).locate(*args)
     test = platens.tests[1]
     assert test.diameter == pytest.approx(2.0 * specimens[1].radius, rel=1e-15)
     assert float(platens.strengths(*args)[1]) == pytest.approx(float(test.strength(test(*args))), rel=1e-12)
+
+
+def test_the_rve_study_runs_and_resumes(tmp_path):
+    """``python -m calibration rve --small`` on one size per property: E, nu, UCS and BTS
+    over two packings, the strengths those of the exact brittle search of the specimens;
+    a second run reads its store only."""
+    from calibration.rve import run_rve
+    from calibration.strength_study import StrengthEnsemble
+
+    material = Material(seeds=(0, 1))
+    study = run_rve(tmp_path, material, cell_sizes=(100,), strength_sizes=(60,), progress=False)
+    assert {r["property"] for r in study["rows"]} == {"E", "nu", "UCS", "BTS"}
+    for row in study["rows"]:
+        assert np.all(np.isfinite(row["values"])) and len(row["values"]) == 2 and row["cv"] >= 0
+    v = study["values"]
+    ucs = StrengthEnsemble(material.strength_specimens("rectangle", 60)[0], "uniaxial", material.bond_gap)
+    expected = np.asarray(ucs(v["kn"], v["kt"], v["tensile"], v["cohesion"], material.tan_phi))
+    row = next(r for r in study["rows"] if r["property"] == "UCS")
+    np.testing.assert_allclose(row["values"], expected, rtol=1e-12)
+    again = run_rve(tmp_path, material, cell_sizes=(100,), strength_sizes=(60,), progress=False)
+    assert again["rows"] == study["rows"]
+    assert (tmp_path / "rve.md").read_text().startswith("# Representative sizes")

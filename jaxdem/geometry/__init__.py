@@ -10,7 +10,8 @@ from .lattice import lattice_disc, triangular_packing, triangular_periodic_cell
 from .packing import Packing
 from .specimens import Specimen, cell_specimen, disc_specimen, load_specimen, rectangle_specimen, tunnel_specimen
 from .statistics import packing_statistics
-from .random_packing import random_disc, random_packing, random_periodic_cell, random_specimen, remove_floating
+from .random_packing import (random_disc, random_packing, random_periodic_cell, random_specimen, remove_floating,
+                             remove_mechanisms)
 from .walls import Wall, platen
 
 __all__ = [
@@ -18,6 +19,6 @@ __all__ = [
     "rectangle_specimen", "tunnel_specimen", "detect_contacts", "ghost_capacity", "lattice_disc", "packing_statistics",
     "padded_with_ghosts", "platen",
     "random_packing",
-    "random_disc", "random_periodic_cell", "random_specimen", "read_csv", "read_yade", "remove_floating", "triangular_packing",
+    "random_disc", "random_periodic_cell", "random_specimen", "read_csv", "read_yade", "remove_floating", "remove_mechanisms", "triangular_packing",
     "triangular_periodic_cell", "write_csv",
 ]

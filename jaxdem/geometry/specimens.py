@@ -6,7 +6,8 @@ anisotropic skin at every wall, and an opening cut by whole disks leaves a soft,
 low-coordination rim (DESIGN.md, section 7). So every specimen of a material here is
 cut from a packing that had no walls: :func:`~jaxdem.geometry.random_periodic_cell`
 (same fraction, dispersity and generator), cut by disk *centres*, then cleaned of disks
-with fewer than ``min_bonds`` bonds (gaps up to ``bond_gap`` mean radii). Its interior
+with fewer than ``min_bonds`` bonds (gaps up to ``bond_gap`` mean radii) and of the
+disks of mechanisms (chains of two-bond disks; :func:`~jaxdem.geometry.remove_mechanisms`). Its interior
 is then the periodic cell's material, up to the cut.
 
 A :class:`Specimen` is the disks and the cut:
@@ -37,7 +38,7 @@ import numpy as np
 
 from ..errors import InvalidGeometryError
 from .packing import Packing
-from .random_packing import random_periodic_cell, remove_floating
+from .random_packing import random_periodic_cell, remove_floating, remove_mechanisms
 
 KINDS = ("cell", "rectangle", "disc", "tunnel")
 DISPERSITY = 0.3  # uniform radii 1 +- 0.3 (the materials' default)
@@ -158,7 +159,7 @@ def rectangle_specimen(n: int, bond_gap: float, aspect: float = 2.0, seed: int =
     unwrapped (every centre inside it), the disks the box lines cut kept whole; disks
     with fewer than ``min_bonds`` bonds removed."""
     packing, cell = random_periodic_cell(n, fraction, aspect=aspect, dispersity=DISPERSITY, seed=seed)
-    kept = remove_floating(packing, bond_gap, min_bonds)
+    kept = remove_mechanisms(packing, bond_gap, min_bonds)
     recipe = dict(kind="rectangle", n=n, bond_gap=bond_gap, aspect=aspect, seed=seed, fraction=fraction,
                   min_bonds=min_bonds)
     return Specimen(kept, "rectangle", (0.0, 0.0, *cell), recipe=recipe)
@@ -177,7 +178,7 @@ def disc_specimen(n: int, bond_gap: float, flat: float = 0.35, seed: int = 0, fr
     radius, h = 0.5 * cell[0], 0.5 * cell[0] * np.cos(flat)
     x = packing.x - 0.5 * cell
     keep = (np.linalg.norm(x, axis=1) <= radius) & (np.abs(x[:, 1]) <= h)
-    kept = remove_floating(Packing(x[keep], packing.r[keep]), bond_gap, min_bonds)
+    kept = remove_mechanisms(Packing(x[keep], packing.r[keep]), bond_gap, min_bonds)
     recipe = dict(kind="disc", n=n, bond_gap=bond_gap, flat=flat, seed=seed, fraction=fraction, min_bonds=min_bonds)
     return Specimen(kept, "disc", (-radius, -h, radius, h), radius=radius, centre=(0.0, 0.0), recipe=recipe)
 
@@ -190,7 +191,7 @@ def tunnel_specimen(n: int, hole: float, bond_gap: float, seed: int = 0, fractio
     packing, cell = random_periodic_cell(n, fraction, dispersity=DISPERSITY, seed=seed)
     centre = 0.5 * cell
     keep = np.linalg.norm(packing.x - centre, axis=1) >= hole * cell[0]
-    kept = remove_floating(packing.subset(keep), bond_gap, min_bonds)
+    kept = remove_mechanisms(packing.subset(keep), bond_gap, min_bonds)
     recipe = dict(kind="tunnel", n=n, hole=hole, bond_gap=bond_gap, seed=seed, fraction=fraction,
                   min_bonds=min_bonds)
     return Specimen(kept, "tunnel", (0.0, 0.0, *cell), radius=hole * cell[0], centre=tuple(centre), recipe=recipe)

@@ -1,7 +1,8 @@
 """Rebuild the shipped specimens in ``packings/``: every periodic cell, UCS rectangle,
 Brazilian disc and scaled-model twin that the main job (``calibration.main_job``, its full
 and small materials) and the RVE study (``calibration.rve``) use. Run from the repository
-root: ``python calibration/examples/granite/make_packings.py``.
+root: ``python calibration/examples/granite/make_packings.py [--rebuild]`` (by default
+only the files not shipped yet).
 
 Random packings are chaotic in round-off, so a rebuild on another CPU is another sample
 of the same material, not the same disks: the shipped files are what the README's
@@ -37,12 +38,14 @@ def wanted():
             yield "disc", n, seed, full.bond_gap, full.fraction, {}
 
 
-def main():
+def main(rebuild: bool = False):
+    """Build the wanted specimens that are not shipped yet (all of them with ``rebuild``:
+    ``--rebuild``; then the README's numbers come from other samples)."""
     PACKINGS.mkdir(exist_ok=True)
     done = set()
     for kind, n, seed, gap, fraction, shape in wanted():
         name = specimen_file(kind, n, seed, gap, fraction)
-        if name in done:
+        if name in done or (not rebuild and (PACKINGS / name).exists()):
             continue
         done.add(name)
         cut, _ = specimen(kind, n, seed, gap, fraction, folder=Path("/nonexistent"), **shape)
@@ -54,4 +57,4 @@ if __name__ == "__main__":
     import sys
 
     sys.path.insert(0, str(Path(__file__).parent))
-    main()
+    main(rebuild="--rebuild" in sys.argv)
