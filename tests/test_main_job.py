@@ -1,8 +1,9 @@
 """The main job end to end on the small material (two packings per ensemble), with the
-granite's UCS lowered towards the small material's reach (UCS/BTS = 3.0; its scan reaches
-2.3-3.4): every stage runs, the elastic stage hits the ensemble-mean E and nu, the
-strength stage fits ensemble means (three LM steps here), the twins' prediction is linear
-in the platen path, the outputs are written and each fit leaves a finished checkpoint."""
+granite's UCS lowered to 27 MPa, towards the small material's reach (UCS/BTS = 3.0): every
+stage runs, the elastic stage hits the ensemble-mean E and nu, the strength stage fits
+ensemble means of the exact brittle strengths (three LM steps here), the twins'
+prediction is linear in the platen path, the outputs are written and each fit leaves a
+finished checkpoint."""
 
 import json
 import shutil
