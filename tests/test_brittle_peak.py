@@ -148,3 +148,10 @@ def test_bad_law_values_are_named():
         bp.search(b.system, -1.0, *LAW[1:], _weights(b), b.unit)
     with pytest.raises(InvalidParameterError, match="tan_phi_r"):
         bp.search(b.system, *LAW[:5], np.nan, _weights(b), b.unit)
+
+
+def test_vmap_over_parameters_is_one_search_per_member():
+    _, b = _specimen("disc")
+    laws = jnp.stack([jnp.asarray(LAW), jnp.asarray(LAW * [1.2, 0.8, 1, 1.5, 1, 1])])
+    batched = jax.jit(jax.vmap(lambda law: b.peak(*law)[0]))(laws)
+    np.testing.assert_allclose(batched, [float(b.peak(*law)[0]) for law in laws], rtol=1e-12)

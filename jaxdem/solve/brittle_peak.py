@@ -46,7 +46,7 @@ Two halves:
 
 :func:`brittle_strength` joins them in one pure function (the search is a
 ``pure_callback`` whose integer outputs carry no gradient), so that ``jit``, ``grad`` and
-``vmap`` see an ordinary function of the parameters and of the assembly.
+``vmap`` see an ordinary function of the parameters.
 """
 
 from __future__ import annotations
@@ -453,8 +453,9 @@ def brittle_strength(system, weights, prescribed, kn, kt, tensile, cohesion, tan
     """``(peak, info)``: the peak load of the brittle assembly (module docstring) as a pure
     JAX function of everything, law parameters and assembly alike: :func:`search` in a host
     callback (its integer outputs carry no gradient), then :func:`peak_load` at the state
-    it found. ``jit``, ``grad`` and ``vmap`` (over parameters or over stacked assemblies
-    of one shape: one search per member) see an ordinary function; ``info`` is a
+    it found. ``jit``, ``grad`` and ``vmap`` over parameters see an ordinary function
+    (stacked assemblies of one shape run under ``lax.map``: KLU batches one sparsity
+    pattern only); ``info`` is a
     :class:`PeakInfo`. Arguments as :func:`search`; ``symmetric=True`` asserts that no
     crack slips (``tan_phi_r = 0``), so that CHOLMOD may solve the peak state."""
     nc = system.n_contacts
