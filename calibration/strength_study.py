@@ -86,7 +86,7 @@ class BrittleSpecimen(eqx.Module):
         (:func:`~jaxdem.solve.brittle_peak.brittle_strength`: the break sequence searched
         on the host up to ``steps`` breaks, the peak's value and gradient from one solve);
         a pure function of the parameters and of the specimen's arrays, so that stacked
-        specimens run under ``vmap``."""
+        specimens run under ``lax.map`` (:class:`StrengthEnsemble`)."""
         from jaxdem.solve.brittle_peak import brittle_strength
 
         weights = jnp.zeros((self.system.n_bodies, self.system.dpb), self.system.dtype)
@@ -182,14 +182,13 @@ def specimen_ensemble(packings, kind: str, bond_gap: float = 0.15, steps: int = 
 class StrengthEnsemble:
     """The exact brittle strengths (:meth:`BrittleSpecimen.peak`) of one test on the
     specimens of several packings of one material (:func:`specimen_ensemble`: padded to
-    one shape, stacked, run under one ``lax.map``): ``ensemble(kn, kt, tensile, cohesion, tan_phi)`` gives the
-    ``(K,)`` strengths, a jitted function whose gradient (of their mean, say) is ``K``
+    one shape, stacked, run under one ``lax.map``): ``ensemble(kn, kt, tensile, cohesion,
+    tan_phi)`` gives the ``(K,)`` strengths, a jitted function whose gradient (of their mean, say) is ``K``
     adjoint solves; :meth:`info` the members' :class:`~jaxdem.solve.brittle_peak.PeakInfo`
     (breaks, bracketed, the saw-tooth curves)."""
 
     def __init__(self, specimens, kind: str, bond_gap: float, steps: int = 400):
         self.stacked = specimen_ensemble(specimens, kind, bond_gap, steps)
-        self.kind = kind
         # lax.map, not vmap: the members' sparsity patterns differ, and KLU batches one pattern only
         self._run = jax.jit(lambda stacked, *law: jax.lax.map(lambda s: s.peak(*law), stacked))
 
