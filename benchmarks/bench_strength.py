@@ -35,28 +35,19 @@ import jaxdem  # noqa: F401  (float64)
 from calibration.material import Material
 from calibration.strength_study import StrengthEnsemble
 from calibration.virtual_lab import PlatenEnsemble, brazilian_test, uniaxial_test
-from jaxdem.solve.brittle_peak import clear_cache
+from jaxdem.solve import brittle_peak, cholesky
+from jaxdem.studies import error_time
 
 HERE = Path(__file__).parent
 LAW = (9.242e10, 3.202e10, 4.8e5, 8.4e5, 0.5)  # the main job's springs and bonds (N/m, N/m, N, N, -)
 TESTS = (("UCS", "rectangle", "uniaxial", uniaxial_test), ("BTS", "disc", "brazilian", brazilian_test))
 
 
-def timed(fn, repeat):
-    """``(value, compile s, median run s)`` of ``fn()``, every run cold (no cached factor or
-    search; within one run the value and the Jacobian share the search, as in a fit step)."""
-    clear_cache()
-    t0 = time.perf_counter()
-    value = jax.block_until_ready(fn())
-    first = time.perf_counter() - t0
-    runs = []
-    for _ in range(repeat):
-        clear_cache()
-        t0 = time.perf_counter()
-        value = jax.block_until_ready(fn())
-        runs.append(time.perf_counter() - t0)
-    run = float(np.median(runs))
-    return value, max(first - run, 0.0), run
+def cold():
+    """Every run cold: no cached factor or search (within one run the value and the
+    Jacobian share the search, as in a fit step)."""
+    brittle_peak.clear_cache()
+    cholesky.clear_cache()
 
 
 def sla_row(material, n, seeds, repeat):
@@ -64,7 +55,8 @@ def sla_row(material, n, seeds, repeat):
                  for _, kind, name, _ in TESTS]
     jac = jax.jit(jax.jacrev(lambda p: jnp.stack([jnp.mean(e(*p)) for e in ensembles])))
     p = jnp.asarray(LAW)
-    (value, compile_s, run_s) = timed(lambda: (jnp.stack([jnp.mean(e(*p)) for e in ensembles]), jac(p)), repeat)
+    value, compile_s, run_s = error_time.timed(lambda: (jnp.stack([jnp.mean(e(*p)) for e in ensembles]), jac(p)),
+                                               repeat, clear=cold)
     info = [e.info(*p) for e in ensembles]
     return {"value": np.asarray(value[0]).tolist(), "compile_s": compile_s, "run_s": run_s,
             "breaks_to_peak": [np.asarray(i.breaks).tolist() for i in info],
@@ -78,7 +70,7 @@ def smoothed_row(material, n, repeat):
     fn = jax.jit(lambda p: jnp.stack([jnp.mean(e.strengths(*p)) for e in ensembles]))
     jac = jax.jit(jax.jacrev(fn))
     p = jnp.asarray(LAW)
-    value, compile_s, run_s = timed(lambda: (fn(p), jac(p)), repeat)
+    value, compile_s, run_s = error_time.timed(lambda: (fn(p), jac(p)), repeat, clear=cold)
     return {"value": np.asarray(value[0]).tolist(), "compile_s": compile_s, "run_s": run_s}
 
 

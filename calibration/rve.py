@@ -61,7 +61,7 @@ def _strengths(material: Material, prop: str, size: int, values: dict, seeds) ->
     args = (values["kn"], values["kt"], values["tensile"], values["cohesion"], material.tan_phi)
     ensemble = StrengthEnsemble(specimens, test, material.bond_gap)
     start = time.perf_counter()
-    strengths, info = ensemble(*args), ensemble.info(*args)
+    strengths, info = ensemble.run(*args)
     seconds = (time.perf_counter() - start) / len(specimens)
     return [{prop: float(v), "bracketed": bool(b), "breaks": int(k), "disks": s.packing.n, "origin": origin,
              "seconds": seconds}

@@ -80,6 +80,12 @@ class BrittleSpecimen(eqx.Module):
             reading=lambda sol: self.direction * jnp.sum(self.top * sol.reaction[:, 1]), steps=self.steps,
             prescribed=self.unit, breakable=self.breakable, update=update, flexibility=flexibility)
 
+    @property
+    def weights(self):
+        """``(n_bodies, dpb)``: the reading (the platen load) as weights on the reactions."""
+        weights = jnp.zeros((self.system.n_bodies, self.system.dpb), self.system.dtype)
+        return weights.at[:, 1].set(self.direction * self.top)
+
     def peak(self, kn, kt, tensile, cohesion, tan_phi, tan_phi_r=None):
         """``(strength, info)`` of the hard brittle law with Coulomb friction ``tan_phi_r``
         (default ``tan_phi``) on closed cracks, exactly
@@ -89,9 +95,7 @@ class BrittleSpecimen(eqx.Module):
         specimens run under ``lax.map`` (:class:`StrengthEnsemble`)."""
         from jaxdem.solve.brittle_peak import brittle_strength
 
-        weights = jnp.zeros((self.system.n_bodies, self.system.dpb), self.system.dtype)
-        weights = weights.at[:, 1].set(self.direction * self.top)
-        peak, info = brittle_strength(self.system, weights, self.unit, kn, kt, tensile, cohesion, tan_phi,
+        peak, info = brittle_strength(self.system, self.weights, self.unit, kn, kt, tensile, cohesion, tan_phi,
                                       tan_phi if tan_phi_r is None else tan_phi_r, breakable=self.breakable,
                                       max_breaks=self.steps)
         return self.stress_per_load * peak, info
@@ -185,7 +189,7 @@ class StrengthEnsemble:
     one shape, stacked, run under one ``lax.map``): ``ensemble(kn, kt, tensile, cohesion,
     tan_phi)`` gives the ``(K,)`` strengths, a jitted function whose gradient (of their mean, say) is ``K``
     adjoint solves; :meth:`info` the members' :class:`~jaxdem.solve.brittle_peak.PeakInfo`
-    (breaks, bracketed, the saw-tooth curves)."""
+    (breaks, bracketed, the saw-tooth curves); :meth:`run` both."""
 
     def __init__(self, specimens, kind: str, bond_gap: float, steps: int = 400):
         self.stacked = specimen_ensemble(specimens, kind, bond_gap, steps)
@@ -195,13 +199,16 @@ class StrengthEnsemble:
     def __len__(self) -> int:
         return int(self.stacked.stress_per_load.shape[0])
 
-    def __call__(self, kn, kt, tensile, cohesion, tan_phi, tan_phi_r=None):
+    def run(self, kn, kt, tensile, cohesion, tan_phi, tan_phi_r=None):
+        """``(strengths, info)`` of every member, one call."""
         return self._run(self.stacked, kn, kt, tensile, cohesion, tan_phi,
-                         tan_phi if tan_phi_r is None else tan_phi_r)[0]
+                         tan_phi if tan_phi_r is None else tan_phi_r)
 
-    def info(self, kn, kt, tensile, cohesion, tan_phi, tan_phi_r=None):
-        return self._run(self.stacked, kn, kt, tensile, cohesion, tan_phi,
-                         tan_phi if tan_phi_r is None else tan_phi_r)[1]
+    def __call__(self, *law):
+        return self.run(*law)[0]
+
+    def info(self, *law):
+        return self.run(*law)[1]
 
 
 def tension_strip(nx: int, ny: int, steps: int = 64) -> BrittleSpecimen:

@@ -34,12 +34,8 @@ def _specimen(kind, seed=0, n=60):
     return s, make(s, bond_gap=MATERIAL.bond_gap, steps=80)
 
 
-def _weights(b):
-    return jnp.zeros((b.system.n_bodies, 3)).at[:, 1].set(b.direction * b.top)
-
-
 def _search(b, law):
-    return bp.search(b.system, *law, _weights(b), b.unit, breakable=b.breakable, max_breaks=b.steps)
+    return bp.search(b.system, *law, b.weights, b.unit, breakable=b.breakable, max_breaks=b.steps)
 
 
 @pytest.mark.parametrize("kind", ["rectangle", "disc"])
@@ -106,7 +102,7 @@ def test_rigid_motion_of_every_disk_loads_nothing():
     rigid = np.zeros_like(np.asarray(b.unit))
     rigid[:, 0] = 1.0  # both platens (every prescribed disk) move sideways together
     with pytest.raises(ValueError, match="no bond"):
-        bp.search(b.system, *LAW, _weights(b), jnp.asarray(rigid), breakable=b.breakable)
+        bp.search(b.system, *LAW, b.weights, jnp.asarray(rigid), breakable=b.breakable)
 
 
 @pytest.mark.parametrize("kind, law, seed", [("rectangle", LAW, 1), ("disc", LAW, 1), ("rectangle", FRICTION, 0),
@@ -145,9 +141,9 @@ def test_ensemble_is_its_members_and_scales_with_the_strengths():
 def test_bad_law_values_are_named():
     _, b = _specimen("rectangle")
     with pytest.raises(InvalidParameterError, match="kn"):
-        bp.search(b.system, -1.0, *LAW[1:], _weights(b), b.unit)
+        bp.search(b.system, -1.0, *LAW[1:], b.weights, b.unit)
     with pytest.raises(InvalidParameterError, match="tan_phi_r"):
-        bp.search(b.system, *LAW[:5], np.nan, _weights(b), b.unit)
+        bp.search(b.system, *LAW[:5], np.nan, b.weights, b.unit)
 
 
 def test_vmap_over_parameters_is_one_search_per_member():

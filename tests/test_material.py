@@ -29,16 +29,7 @@ def test_every_specimen_of_the_main_job_is_shipped(material):
 
 
 def _zero_modes(packing, bond_gap):
-    """Zero eigenvalues of the free bonded assembly (unit springs, 3 DOF per disk)."""
-    from scipy.sparse.linalg import eigsh
-
-    system = jd.spfc_system(jd.detect_contacts(packing, contact_tol=bond_gap))
-    values = jd.spfc_params(system, 1.0, 1.0)
-    K = system.pattern.to_scipy(system.pattern.assemble(system.stiffness_blocks(
-        jnp.stack([values.kn, values.kt], axis=1))))
-    scale = K.diagonal().max()
-    eig = eigsh(K, k=8, sigma=-1e-6 * scale, which="LM", v0=np.ones(K.shape[0]), return_eigenvectors=False)
-    return int(np.sum(eig < 1e-9 * scale))
+    return jd.geometry.zero_energy_modes(packing, bond_gap).shape[1]
 
 
 @pytest.mark.parametrize("name", ["rectangle-n1000-gap0.15-phi0.82-seed0.npz", "disc-n1000-gap0.15-phi0.82-seed2.npz",

@@ -11,7 +11,7 @@ from .packing import Packing
 from .specimens import Specimen, cell_specimen, disc_specimen, load_specimen, rectangle_specimen, tunnel_specimen
 from .statistics import packing_statistics
 from .random_packing import (random_disc, random_packing, random_periodic_cell, random_specimen, remove_floating,
-                             remove_mechanisms)
+                             remove_mechanisms, zero_energy_modes)
 from .walls import Wall, platen
 
 __all__ = [
@@ -19,6 +19,6 @@ __all__ = [
     "rectangle_specimen", "tunnel_specimen", "detect_contacts", "ghost_capacity", "lattice_disc", "packing_statistics",
     "padded_with_ghosts", "platen",
     "random_packing",
-    "random_disc", "random_periodic_cell", "random_specimen", "read_csv", "read_yade", "remove_floating", "remove_mechanisms", "triangular_packing",
+    "random_disc", "random_periodic_cell", "random_specimen", "read_csv", "read_yade", "remove_floating", "remove_mechanisms", "zero_energy_modes", "triangular_packing",
     "triangular_periodic_cell", "write_csv",
 ]

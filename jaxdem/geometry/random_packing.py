@@ -256,42 +256,46 @@ def remove_floating(packing: Packing, contact_tol: float, min_contacts: int = 2,
         keep = keep[in_main]
 
 
+def zero_energy_modes(packing: Packing, contact_tol: float) -> np.ndarray:
+    """An orthonormal basis ``(3 n, m)`` of the zero-energy modes of the free bonded
+    assembly (``spfc_system`` with unit springs, 3 DOF per disk in its scaled units): its
+    3 rigid-body modes and any mechanism (shift-invert Lanczos for the 9 lowest modes,
+    ARPACK with a fixed start vector)."""
+    from scipy.sparse.linalg import eigsh
+
+    from ..models.spfc import spfc_params, spfc_system
+
+    system = spfc_system(detect_contacts(packing, contact_tol=contact_tol))
+    params = spfc_params(system, 1.0, 1.0)
+    K = system.pattern.to_scipy(system.pattern.assemble(system.stiffness_blocks(
+        np.stack([params.kn, params.kt], axis=1))))
+    scale = K.diagonal().max()
+    values, vectors = eigsh(K, k=min(9, K.shape[0] - 1), sigma=-1e-6 * scale, which="LM", v0=np.ones(K.shape[0]))
+    return vectors[:, values < 1e-9 * scale]
+
+
 def remove_mechanisms(packing: Packing, contact_tol: float, min_contacts: int = 2) -> Packing:
     """Drop the disks that move in a mechanism of the bonded assembly, repeatedly, then
     the disks :func:`remove_floating` drops.
 
     A disk on two bonds is held, but a chain of them is not: three disks on two bonds each
     between two anchors have 9 degrees of freedom and 8 constraints. Such mechanisms make
-    the stiffness singular whatever the supports. The free assembly (unit springs, 3 DOF
-    per disk) must have exactly its 3 rigid-body modes as zero eigenvalues; the zero modes
-    beyond them (shift-invert Lanczos, ARPACK with a fixed start vector), freed of their
-    rigid part, point at the disks to drop (those that move at least a fifth as much as
-    the one that moves most).
+    the stiffness singular whatever the supports. The free assembly must have exactly its
+    3 rigid-body modes as zero-energy modes (:func:`zero_energy_modes`); the modes beyond
+    them, freed of their rigid part, point at the disks to drop (those that move at least
+    a fifth as much as the one that moves most).
 
     **Returns:** the reduced :class:`Packing` (order of the kept disks preserved).
     """
-    import scipy.sparse as sp
-    from scipy.sparse.linalg import eigsh
-
-    from ..models.kinematics import jump_operator
-
     packing = remove_floating(packing, contact_tol, min_contacts)
     while True:
-        topo = detect_contacts(packing, contact_tol=contact_tol)
-        n = packing.n
-        b = jump_operator(topo.normal, topo.point - packing.x[topo.i], topo.point - packing.x[topo.j], True)
-        dofs = np.concatenate([3 * topo.i[:, None] + np.arange(3), 3 * topo.j[:, None] + np.arange(3)], axis=1)
-        J = sp.csr_matrix((b.reshape(-1), (np.repeat(np.arange(2 * topo.n_contacts), 6),
-                                           np.repeat(dofs[:, None, :], 2, axis=1).reshape(-1))), shape=(2 * topo.n_contacts, 3 * n))
-        K = (J.T @ J).tocsc()
-        scale = K.diagonal().max()
-        vals, vecs = eigsh(K, k=min(9, 3 * n - 1), sigma=-1e-6 * scale, which="LM", v0=np.ones(3 * n))
-        null = vecs[:, vals < 1e-9 * scale]
+        null = zero_energy_modes(packing, contact_tol)
         if null.shape[1] <= 3:
             return packing
+        n, length = packing.n, float(np.mean(packing.r))  # spfc_system's DOFs: (u_x, u_y) / length, phi
         rigid = np.zeros((3 * n, 3))
         rigid[0::3, 0] = rigid[1::3, 1] = 1.0
-        rigid[0::3, 2], rigid[1::3, 2], rigid[2::3, 2] = -packing.x[:, 1], packing.x[:, 0], 1.0
+        rigid[0::3, 2], rigid[1::3, 2], rigid[2::3, 2] = -packing.x[:, 1] / length, packing.x[:, 0] / length, 1.0
         q, _ = np.linalg.qr(rigid)
         moving = null - q @ (q.T @ null)
         share = np.linalg.norm(moving.reshape(n, 3, -1), axis=(1, 2))

@@ -62,7 +62,7 @@ import scipy.sparse as sp
 
 from ..contact.bond import RESIDUAL, check_law_values
 from . import cholesky
-from .static import constrained_solve
+from .static import constrained_solve, scaled_problem
 
 INTACT, OPEN, STICK, SLIP_POS, SLIP_NEG = 0, 1, 2, 3, 4  # contact states
 PAST_PEAK = 0.3  # the search stops once the load at the end of a cascade has fallen this fraction below its peak
@@ -108,14 +108,13 @@ def _scaled_loading(system, k_ref, weights, prescribed, load):
 
 class _Assembly:
     """Host form of the system: the jump operator ``J`` ``(2 nc, n_dof)`` (row ``2c + r``
-    is jump ``r`` of contact ``c`` in units of the length scale) and the free DOFs."""
+    is jump ``r`` of contact ``c`` in units of the length scale) and its free columns ``J_f``."""
 
-    def __init__(self, b, dofs, free, mask):
+    def __init__(self, b, dofs, free):
         nc, _, m = b.shape
         rows = np.repeat(np.arange(2 * nc), m)
         cols = np.repeat(dofs[:, None, :], 2, axis=1).reshape(-1)
         self.J = sp.csr_matrix((b.reshape(-1), (rows, cols)), shape=(2 * nc, free.size))
-        self.free, self.mask = free, mask
         self.Jf = self.J[:, free].tocsr()
 
     def stiffness(self, k):
@@ -169,15 +168,11 @@ def _factor(K):
     return solve
 
 
-def _blocks(state, kn, kt, mu, residual):
-    """The 2x2 crack stiffnesses ``(k, 2, 2)`` of the states (module docstring)."""
-    K = np.zeros(state.shape + (2, 2))
-    closed = (state == STICK) | (state == SLIP_POS) | (state == SLIP_NEG)
-    K[:, 0, 0] = np.where(closed, kn, residual * kn)
-    K[:, 1, 1] = np.where(state == STICK, kt, residual * kt)
-    sign = np.where(state == SLIP_POS, 1.0, np.where(state == SLIP_NEG, -1.0, 0.0))
-    K[:, 1, 0] = -sign * mu * kn  # Q = s mu |N| = -s mu k_n Delta_n
-    return K
+def _change(state, kn, kt, mu, residual):
+    """The cracks' stiffness changes ``D`` ``(k, 2, 2)`` from the intact ``diag(k_n, k_t)``
+    (host; :func:`contact_blocks`)."""
+    return contact_blocks(state, kn, kt, mu, residual, np) - contact_blocks(np.zeros_like(state), kn, kt, mu,
+                                                                            residual, np)
 
 
 def classify(jump, kn, kt, mu):
@@ -253,8 +248,8 @@ def search(system, kn, kt, tensile, cohesion, tan_phi, tan_phi_r, weights, presc
     - `max_breaks`: the most breaks searched.
 
     **Returns:** a :class:`PeakState`. Non-finite or negative law values raise
-    :class:`~jaxdem.errors.InvalidParameterError`, a loading under which no bond reaches a
-    limit a ``ValueError``.
+    :class:`~jaxdem.errors.InvalidParameterError`, and so does a loading under which no
+    bond reaches a limit.
     """
     check_law_values(kn=kn, kt=kt, tensile=tensile, cohesion=cohesion, tan_phi=tan_phi, tan_phi_r=tan_phi_r,
                      residual=residual)
@@ -270,16 +265,16 @@ def search(system, kn, kt, tensile, cohesion, tan_phi, tan_phi_r, weights, presc
     tensile_s, cohesion_s = tensile / force, cohesion / force
     u_p, f, w = _scaled_loading(system, k_ref, weights, prescribed, load)
 
-    asm = _Assembly(b, dofs, free, mask)
-    solve = _factor(asm.stiffness(np.stack([kn_s, kt_s], axis=1).reshape(-1)))
+    asm = _Assembly(b, dofs, free)
+    stiff = np.stack([kn_s, kt_s], axis=1)
+    solve = _factor(asm.stiffness(stiff.reshape(-1)))
     jp = asm.J @ u_p
-    x0 = solve(f[free] - asm.Jf.T @ (np.stack([kn_s, kt_s], axis=1).reshape(-1) * jp))
+    x0 = solve(f[free] - asm.Jf.T @ (stiff.reshape(-1) * jp))
     jumps0 = (asm.Jf @ x0 + jp).reshape(nc, 2)
     rho = (asm.J @ w).reshape(nc, 2)  # reading = sum_c rho_c . F_c
     # forces of a rigid motion are round-off: no limit is reached through them
     round_off = 1e-12 * max(kn_s.max(), kt_s.max()) * max(np.abs(x0).max(initial=0.0), np.abs(u_p).max())
 
-    stiff = np.stack([kn_s, kt_s], axis=1)
     JW = np.zeros((2 * nc, 2 * max_breaks))  # J_f K_0^-1 U of the cracks
     G = np.zeros((2 * max_breaks, 2 * max_breaks))  # U^T K_0^-1 U
     cracks = np.zeros(max_breaks, dtype=np.int64)
@@ -294,7 +289,6 @@ def search(system, kn, kt, tensile, cohesion, tan_phi, tan_phi_r, weights, presc
         B = cracks[:k]
         j0 = jumps0[B]
         settled, single, seen = False, False, {state[:k].tobytes()}
-        intact_blocks = _blocks(np.full(k, STICK, np.int8), kn_s[B], kt_s[B], mu[B], residual)
         Gk = G[: 2 * k, : 2 * k]
         for it in range(MAX_STATE_ITERATIONS):
             z = capacitance.inverse @ np.einsum("crs,cs->cr", capacitance.D, j0).reshape(-1)
@@ -307,8 +301,7 @@ def search(system, kn, kt, tensile, cohesion, tan_phi, tan_phi_r, weights, presc
             if single:  # change only the first crack that violates its state's law (Murty's least-index rule)
                 changed = changed[:1]
             state[changed] = new[changed]
-            blocks = _blocks(state[changed], kn_s[B][changed], kt_s[B][changed], mu[B][changed],
-                             residual) - intact_blocks[changed]
+            blocks = _change(state[changed], kn_s[B][changed], kt_s[B][changed], mu[B][changed], residual)
             if changed.size > 8:
                 capacitance.D[changed] = blocks
                 capacitance.refresh(Gk)
@@ -327,7 +320,7 @@ def search(system, kn, kt, tensile, cohesion, tan_phi, tan_phi_r, weights, presc
             break
         jumps = jumps0 - (JW[:, : 2 * k] @ z).reshape(nc, 2)
         F = stiff * jumps
-        F[B] = np.einsum("crs,cs->cr", _blocks(state[:k], kn_s[B], kt_s[B], mu[B], residual), jumps[B])
+        F[B] = np.einsum("crs,cs->cr", contact_blocks(state[:k], kn_s[B], kt_s[B], mu[B], residual, np), jumps[B])
         reading = float(np.sum(rho * F))
         N, Q = F[:, 0], F[:, 1]
         live = intact & breakable & (np.abs(F).max(axis=1) > round_off)
@@ -358,25 +351,28 @@ def search(system, kn, kt, tensile, cohesion, tan_phi, tan_phi_r, weights, presc
         cracks[k] = bond
         state[k] = classify(jumps[bond][None], kn_s[[bond]], kt_s[[bond]], mu[[bond]])[0]
         intact[bond] = False
-        block = (_blocks(state[k: k + 1], kn_s[[bond]], kt_s[[bond]], mu[[bond]], residual)
-                 - _blocks(np.array([STICK], np.int8), kn_s[[bond]], kt_s[[bond]], mu[[bond]], residual))[0]
-        capacitance.grow(G[: 2 * k + 2, : 2 * k + 2], block)
+        capacitance.grow(G[: 2 * k + 2, : 2 * k + 2],
+                         _change(state[k: k + 1], kn_s[[bond]], kt_s[[bond]], mu[[bond]], residual)[0])
     if best[1] is None:
-        raise ValueError("no bond of the assembly reaches a limit under this loading")
+        from ..errors import InvalidParameterError
+
+        raise InvalidParameterError("no bond of the assembly reaches a limit under this loading (a rigid motion, "
+                                    "or no breakable bond)")
     crack, bond, mode, breaks = best[1]
     return PeakState(crack, bond, mode, breaks, bracketed, settled_all, np.asarray(loads), np.asarray(multipliers),
                      np.asarray(iterations))
 
 
-def contact_blocks(crack, kn, kt, mu, residual):
-    """JAX: the 2x2 contact stiffness ``(nc, 2, 2)`` of every contact in state ``crack``
-    (intact: ``diag(k_n, k_t)``; cracks: the module docstring's table)."""
+def contact_blocks(crack, kn, kt, mu, residual, xp=jnp):
+    """The 2x2 contact stiffness ``(nc, 2, 2)`` of every contact in state ``crack``
+    (intact: ``diag(k_n, k_t)``; cracks: the module docstring's table), in JAX or, with
+    ``xp = numpy``, on the host (:func:`search`)."""
     closed = crack >= STICK
-    sign = jnp.where(crack == SLIP_POS, 1.0, jnp.where(crack == SLIP_NEG, -1.0, 0.0))
-    knn = jnp.where((crack == INTACT) | closed, kn, residual * kn)
-    ktt = jnp.where((crack == INTACT) | (crack == STICK), kt, residual * kt)
-    zero = jnp.zeros_like(knn)
-    return jnp.stack([jnp.stack([knn, zero], -1), jnp.stack([-sign * mu * kn, ktt], -1)], -2)
+    sign = xp.where(crack == SLIP_POS, 1.0, xp.where(crack == SLIP_NEG, -1.0, 0.0))
+    knn = xp.where((crack == INTACT) | closed, kn, residual * kn)
+    ktt = xp.where((crack == INTACT) | (crack == STICK), kt, residual * kt)
+    zero = xp.zeros_like(knn)
+    return xp.stack([xp.stack([knn, zero], -1), xp.stack([-sign * mu * kn, ktt], -1)], -2)
 
 
 def peak_solution(system, kn, kt, mu, crack, prescribed, load=None, residual: float = RESIDUAL,
@@ -385,15 +381,13 @@ def peak_solution(system, kn, kt, mu, crack, prescribed, load=None, residual: fl
     ``crack`` under the unit loading: one sparse solve with the 2x2 contact stiffnesses of
     :func:`contact_blocks`. ``symmetric``: whether no crack slips (then CHOLMOD may solve
     it; otherwise KLU, the slip coupling being non-symmetric)."""
-    mask = system.mask
-    k_ref = jnp.sum(kn * mask) / jnp.maximum(jnp.sum(mask), 1.0)
-    K = contact_blocks(crack, kn, kt, mu, residual) * mask[:, None, None]
+    from ..models.spfc import spfc_params
+
+    # the solver's units and the scaled unit loading (its diagonal assembly is unused: XLA drops it)
+    k_ref, _, _, f, u_presc = scaled_problem(system, spfc_params(system, kn, kt, load=load, prescribed=prescribed))
+    K = contact_blocks(crack, kn, kt, mu, residual) * system.mask[:, None, None]
     values = system.pattern.assemble(jnp.einsum("cra,crs,csb->cab", system.b, K / k_ref, system.b))
-    L = system.length
-    force_unit = k_ref * L * jnp.array([1.0, 1.0, L][: system.dpb], dtype=system.dtype)
-    f = jnp.zeros((system.n_bodies, system.dpb), system.dtype) if load is None else jnp.asarray(load) / force_unit
-    u_presc = jnp.where(system.free, 0.0, (jnp.asarray(prescribed) / system.dof_scale()).reshape(-1))
-    u, _ = constrained_solve(system.pattern, values, f.reshape(-1), system.free, u_presc,
+    u, _ = constrained_solve(system.pattern, values, f, system.free, u_presc,
                              method if symmetric else "direct", symmetric=symmetric)
     U = u.reshape(system.n_bodies, system.dpb) * system.dof_scale()
     F = jnp.einsum("crs,cs->cr", K, system.jumps(U))

@@ -27,15 +27,16 @@ from ..solve.static import solve_static_jit
 from .cases import affine_block, bonded_chain, gravity_column
 
 
-def timed(fn, repeat: int = 3):
-    """``(output, compile_s, run_s)`` of ``fn()`` (module docstring)."""
-    clear_cache()
+def timed(fn, repeat: int = 3, clear=clear_cache):
+    """``(output, compile_s, run_s)`` of ``fn()`` (module docstring); ``clear()`` empties
+    the caches before every call (default CHOLMOD's factor cache), so every call is cold."""
+    clear()
     t0 = time.perf_counter()
     out = jax.block_until_ready(fn())
     first = time.perf_counter() - t0
     runs = []
     for _ in range(repeat):
-        clear_cache()
+        clear()
         t0 = time.perf_counter()
         out = jax.block_until_ready(fn())
         runs.append(time.perf_counter() - t0)
