@@ -46,7 +46,7 @@ from .material import RATIO_SCAN, Material, specimen, specimen_statistics
 from .parameters import Parameter, ParameterSet
 from .scaled_model import GAUGES, Tunnel, spfc_tunnel, tunnel_twin
 from .strength_study import StrengthEnsemble
-from .virtual_lab import periodic_elastic_test
+from .virtual_lab import ensemble_padding, periodic_elastic_test
 
 LAB = Path(__file__).parent / "examples" / "granite" / "lab.toml"
 STALL = 1e-3  # the strength fit stops when five steps gain less than this (the peaks are piecewise smooth)
@@ -55,7 +55,8 @@ PREDICTION_GOAL = 0.05  # a gauge is predicted when the ensemble mean is within 
 
 
 # smaller virtual tests, for the test suite and ``--small``
-SMALL = Material(cell=150, specimen=40, disc=40, seeds=(0, 1), ratios=(0.3, 1.0), twins=(8e-3,))
+SMALL = Material(cell=150, specimen=40, disc=40, seeds=(0, 1), ratios=(0.3, 1.0), twins=(8e-3,),
+                 twin_seeds=(0, 1))
 
 
 def _find(tests, kind, keys):
@@ -138,10 +139,11 @@ def run_main_job(out, lab=LAB, material: Material = Material(), tunnel: Tunnel |
     twins = {}
     for radius in material.twins:
         made, runs, mechanisms = [], [], []
-        for seed in material.seeds:
-            twin, origin = tunnel_twin(tunnel, radius, seed, material.bond_gap, material.fraction)
+        cuts = [tunnel_twin(tunnel, radius, seed, material.bond_gap, material.fraction) for seed in material.twin_seeds]
+        padding = ensemble_padding([twin for twin, _ in cuts], material.bond_gap)  # one compiled solve per size
+        for seed, (twin, origin) in zip(material.twin_seeds, cuts):
             try:
-                runs.append(spfc_tunnel(tunnel, twin, material.bond_gap)[0])
+                runs.append(spfc_tunnel(tunnel, twin, material.bond_gap, padding)[0])
                 made.append((twin, origin))
             except JaxdemError as err:  # a packing whose cut leaves a mechanism: named, left out, reported
                 mechanisms.append(f"seed {seed}: {type(err).__name__}")

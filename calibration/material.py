@@ -60,7 +60,9 @@ class Material:
     periodic cell and of the UCS rectangle (height 2 widths) and Brazilian disc, ``seeds``
     the packings of the strength ensembles (UCS and BTS are matched in the mean over
     them); ``ratios``: the ``N+ / c`` scanned for the start of the strength fit;
-    ``twins``: the mean disk radii (m) of the scaled model's twins, coarsest first."""
+    ``twins``: the mean disk radii (m) of the scaled model's twins, coarsest first, and
+    ``twin_seeds`` their packings (more than ``seeds``: a twin's invert and convergence
+    scatter by 12-14 % between packings, so 16 give a 3-4 % standard error)."""
 
     mean_radius: float = 5e-3
     bond_gap: float = 0.15
@@ -72,6 +74,7 @@ class Material:
     seeds: tuple = tuple(range(8))
     ratios: tuple = RATIO_SCAN
     twins: tuple = (5e-3, 3.5e-3, 2.5e-3)
+    twin_seeds: tuple = tuple(range(16))
 
     def periodic_cell(self, seed: int | None = None):
         """``(topology, origin)``: the contact topology of the periodic cell (mean radius 1;

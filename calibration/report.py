@@ -116,6 +116,20 @@ def write_main_job_report(out: Path, stages: dict, summary: dict, material, tunn
                      f"{_pm([s['interior_fraction'] for s in stats], 3)} | {_pm([s['coordination'] for s in stats], 3)} | "
                      f"{_pm([s['interior_coordination'] for s in stats], 3)} | {shipped} |")
     lines += ["", "Interior: disks at least two mean diameters inside the envelope (all of a periodic cell).", "",
+              "Representative sizes: a single specimen is representative when its property's packing-to-packing "
+              "CV is below the lab's uncertainty (the RVE study, `python -m calibration rve`, measures it against "
+              "size):", "", "| property | specimen | CV over the packings | lab uncertainty | representative | "
+              "standard error of the matched mean |", "| --- | --- | ---: | ---: | --- | ---: |"]
+    for name, values, specimen in (("E", elastic[:, 0], "periodic cell"), ("nu", elastic[:, 1], "periodic cell"),
+                                   ("UCS", strengths["UCS"], "UCS rectangle"),
+                                   ("BTS", strengths["BTS"], "Brazilian disc")):
+        mean, std, se = mean_and_spread(values)
+        cv = abs(std / mean)
+        lines.append(f"| {name} | {specimen} | {cv:.1%} | {u[name]:.0%} | {'yes' if cv <= u[name] else 'no'} | "
+                     f"{abs(se / mean):.1%} |")
+    lines += ["", "Where no affordable size is representative (the RVE study found none up to 3 000-disk cells and "
+              "2 000-disk strength specimens), the fit matches the ensemble mean, whose standard error enters "
+              "the residual's weight and the parameters' uncertainty.", "",
               "## 1. Springs from E and nu (periodic cells)", "", s_e.table(), "",
               "| quantity | mean +- std | std. error | lab |", "| --- | ---: | ---: | ---: |"]
     for k, (name, lab) in enumerate((("E t (N/m)", E2), ("nu", nu))):
@@ -137,6 +151,9 @@ def write_main_job_report(out: Path, stages: dict, summary: dict, material, tunn
         + " |", "| --- |" + " ---: |" * len(stages["strength"]["ratio_scan"]),
         "| UCS/BTS | " + " | ".join(f"{q:.2f}" for _, q in stages["strength"]["ratio_scan"]) + " |", "",
         "## 3. The scaled model predicted (stage-1 springs; last load step)", "",
+        "Each twin is cut where the material's elastic skin falls on the model's faces "
+        "(jaxdem.geometry.tunnel_specimen); a gauge reads the mean of its 3 nearest disks. Error of the mean "
+        "+- its standard error over the packings.", "",
         "| twin | disks | " + " | ".join(f"{g}: mean +- std (error of mean)" for g in GAUGES) + " |",
         "| --- | ---: |" + " ---: |" * len(GAUGES),
         "| lab (FHEM) | | " + " | ".join(f"{v:.5g}" for v in lab_g[-1]) + " |"]
@@ -144,8 +161,8 @@ def write_main_job_report(out: Path, stages: dict, summary: dict, material, tunn
         last = twin["readings"][:, -1]
         cells = []
         for k in range(len(GAUGES)):
-            mean, std, _ = mean_and_spread(last[:, k])
-            cells.append(f"{mean:.4g} +- {std:.2g} ({mean / lab_g[-1, k] - 1.0:+.1%})")
+            mean, std, se = mean_and_spread(last[:, k])
+            cells.append(f"{mean:.4g} +- {std:.2g} ({mean / lab_g[-1, k] - 1.0:+.1%} +- {se / abs(lab_g[-1, k]):.1%})")
         lines.append(f"| r = {radius * 1e3:g} mm ({len(twin['disks'])} packings) | {_pm(twin['disks'])} | "
                      + " | ".join(cells) + " |")
     left_out = [f"r = {r * 1e3:g} mm, {note}" for r, t in twins.items() for note in t.get("left_out", [])]

@@ -91,7 +91,8 @@ def tunnel_twin(tunnel: Tunnel, mean_radius: float = 5e-3, seed: int = 0, bond_g
 
     cut, origin = specimen("tunnel", twin_disks(tunnel, mean_radius, fraction), seed, bond_gap, fraction,
                            hole=tunnel.radius / tunnel.width)
-    return cut.scaled(tunnel.width / cut.width), origin
+    (x0, _, x1, _), _ = cut.nominal()
+    return cut.scaled(tunnel.width / (x1 - x0)), origin
 
 
 def twin_disks(tunnel: Tunnel, mean_radius: float, fraction: float = 0.82) -> int:
@@ -101,26 +102,28 @@ def twin_disks(tunnel: Tunnel, mean_radius: float, fraction: float = 0.82) -> in
     return int(round(fraction * tunnel.width**2 / (np.pi * 1.03 * mean_radius**2)))
 
 
-def spfc_tunnel(tunnel: Tunnel, specimen, bond_gap: float = 0.05):
+def spfc_tunnel(tunnel: Tunnel, specimen, bond_gap: float = 0.05, padding=None):
     """``(run, packing)``: the SPFC scaled model on ``specimen`` (:func:`tunnel_twin`),
     bonds across gaps up to ``bond_gap``, with ``run(kn, kt) -> (steps, 4)`` gauge readings
     from linear static solves (springs per slice of ``thickness``). A gauge reads the mean
     displacement of the :data:`GAUGE_DISKS` disks nearest to its point (on the opening's
-    surface)."""
+    surface). ``padding``: ``(capacity, length)`` of
+    :func:`calibration.virtual_lab.ensemble_padding`, so that the twins of an ensemble share
+    one compiled solve."""
     from jaxdem.models.checks import check_supports
     from jaxdem.solve.static import solve_static
 
     from .virtual_lab import glued_platens
 
     packing = specimen.packing
-    system, (_, top, _, _), _, _ = glued_platens(specimen, bond_gap)
+    system, (_, top, _, _), _, _ = glued_platens(specimen, bond_gap, *(padding or ()))
     check_supports(system, jd.spfc_params(system, 1.0, 1.0))  # named errors, not NaN, for loose disks
     squeezed = np.zeros((system.n_bodies, 3))
     squeezed[top, 1] = -1.0
     jd.solve.solve(system, jd.spfc_params(system, 1.0, 1.0, prescribed=squeezed))  # a mechanism: a named error
     distance = np.linalg.norm(packing.x[None] - tunnel.gauge_points()[:, None], axis=2)
     nearest = np.argsort(distance, axis=1)[:, :GAUGE_DISKS]  # on the opening's surface, about its point
-    weights = np.zeros((4, packing.n))
+    weights = np.zeros((4, system.n_bodies))
     np.put_along_axis(weights, nearest, 1.0 / GAUGE_DISKS, axis=1)
     weights = jnp.asarray(weights)
     path = np.zeros((tunnel.steps, system.n_bodies, 3))

@@ -54,8 +54,10 @@ class BrittleSpecimen(eqx.Module):
     Arrays: ``top`` ``(nb,)`` 1 on the top platen's disks, ``points`` ``(nc, 2)`` the
     contact points relative to the specimen's vertical axis; ``stress_per_load`` converts the platen load to the strength measure
     (``2 / (pi D)`` for a disc, ``1 / w`` for a block); ``half_width`` normalises the
-    crack spread. All are array leaves, so specimens of one shape stack
-    (:func:`specimen_ensemble`)."""
+    crack spread; ``share`` and ``lever`` the contacts' :class:`~jaxdem.geometry.FlatJoints`
+    shares and lever arms (bonds with width; ones and zeros for contact bonds) at the
+    radius multiplier ``joint_width``. All are array leaves, so specimens of one shape
+    stack (:func:`specimen_ensemble`)."""
 
     system: jd.SPFCSystem
     unit: Float[Array, "nb 3"]
@@ -64,8 +66,11 @@ class BrittleSpecimen(eqx.Module):
     breakable: Bool[Array, " nc"]
     stress_per_load: Float[Array, ""]
     half_width: Float[Array, ""]
+    share: Float[Array, " nc"]
+    lever: Float[Array, " nc"]
     direction: float = eqx.field(static=True)
     steps: int = eqx.field(static=True)
+    joint_width: float = eqx.field(static=True, default=0.0)
 
     @property
     def n_bonds(self) -> int:
@@ -86,16 +91,21 @@ class BrittleSpecimen(eqx.Module):
         weights = jnp.zeros((self.system.n_bodies, self.system.dpb), self.system.dtype)
         return weights.at[:, 1].set(self.direction * self.top)
 
-    def peak(self, kn, kt, tensile, cohesion, tan_phi, tan_phi_r=None):
+    def peak(self, kn, kt, tensile, cohesion, tan_phi, tan_phi_r=None, joint_width=None):
         """``(strength, info)`` of the hard brittle law with Coulomb friction ``tan_phi_r``
         (default ``tan_phi``) on closed cracks, exactly
         (:func:`~jaxdem.solve.brittle_peak.brittle_strength`: the break sequence searched
         on the host up to ``steps`` breaks, the peak's value and gradient from one solve);
         a pure function of the parameters and of the specimen's arrays, so that stacked
-        specimens run under ``lax.map`` (:class:`StrengthEnsemble`)."""
+        specimens run under ``lax.map`` (:class:`StrengthEnsemble`). Stiffnesses and
+        strengths are per bond (each element of a joint takes its share);
+        ``joint_width`` moves the joints' radius multiplier (differentiably)."""
+        from jaxdem.geometry.flat_joints import widen
         from jaxdem.solve.brittle_peak import brittle_strength
 
-        peak, info = brittle_strength(self.system, self.weights, self.unit, kn, kt, tensile, cohesion, tan_phi,
+        system = self.system if joint_width is None else widen(self.system, self.lever, joint_width, self.joint_width)
+        kn, kt, tensile, cohesion = (self.share * jnp.asarray(v) for v in (kn, kt, tensile, cohesion))
+        peak, info = brittle_strength(system, self.weights, self.unit, kn, kt, tensile, cohesion, tan_phi,
                                       tan_phi if tan_phi_r is None else tan_phi_r, breakable=self.breakable,
                                       max_breaks=self.steps)
         return self.stress_per_load * peak, info
@@ -126,9 +136,10 @@ class BrittleSpecimen(eqx.Module):
         }
 
 
-def _brittle(system, topology, top, stress_per_load, half_width, direction, steps, axis_x):
-    """The :class:`BrittleSpecimen` of ``system`` whose ``top`` disks move by ``direction``
-    (``axis_x``: the abscissa of the loading axis)."""
+def _brittle(system, joints, top, stress_per_load, half_width, direction, steps, axis_x):
+    """The :class:`BrittleSpecimen` of ``system`` (built on ``joints.topology``) whose
+    ``top`` disks move by ``direction`` (``axis_x``: the abscissa of the loading axis)."""
+    topology = joints.topology
     unit = np.zeros((system.n_bodies, 3))
     unit[top, 1] = direction
     jd.solve.solve(system, jd.spfc_params(system, 1.0, 1.0, prescribed=unit))  # named errors, not NaN, for mechanisms
@@ -138,11 +149,12 @@ def _brittle(system, topology, top, stress_per_load, half_width, direction, step
     breakable = ~(held[topology.i] & held[topology.j]) & topology.mask  # a glued platen's own bonds carry nothing
     return BrittleSpecimen(system, jnp.asarray(unit), jnp.asarray(top_mask), jnp.asarray(topology.point - [axis_x, 0.0]),
                            jnp.asarray(breakable), jnp.asarray(float(stress_per_load)), jnp.asarray(float(half_width)),
-                           float(direction), int(steps))
+                           jnp.asarray(joints.share), jnp.asarray(joints.lever), float(direction), int(steps),
+                           joints.width)
 
 
-def _between_platens(specimen, bond_gap, steps, kind, capacity=None, length=None):
-    system, (_, top, _, _), _, topology = glued_platens(specimen, bond_gap, capacity, length)
+def _between_platens(specimen, bond_gap, steps, kind, capacity=None, length=None, joint=(1, 0.0)):
+    system, (_, top, _, _), _, joints = glued_platens(specimen, bond_gap, capacity, length, joint)
     packing = disks_of(specimen)
     axis_x = 0.5 * (packing.x[:, 0].min() + packing.x[:, 0].max())
     half_width = np.max(np.abs(packing.x[:, 0] - axis_x) + packing.r)
@@ -152,7 +164,7 @@ def _between_platens(specimen, bond_gap, steps, kind, capacity=None, length=None
         stress_per_load = 1.0 / specimen_span(specimen)
     else:
         raise ValueError(f"unknown specimen kind {kind!r}; use 'brazilian' or 'uniaxial'")
-    return _brittle(system, topology, top, stress_per_load, half_width, -1.0, steps, axis_x)
+    return _brittle(system, joints, top, stress_per_load, half_width, -1.0, steps, axis_x)
 
 
 def brazilian_specimen(packing, bond_gap: float = 1e-6, steps: int = 64) -> BrittleSpecimen:
@@ -168,16 +180,18 @@ def uniaxial_specimen(packing, bond_gap: float = 1e-6, steps: int = 64) -> Britt
     return _between_platens(packing, bond_gap, steps, "uniaxial")
 
 
-def specimen_ensemble(packings, kind: str, bond_gap: float = 0.15, steps: int = 64) -> BrittleSpecimen:
+def specimen_ensemble(packings, kind: str, bond_gap: float = 0.15, steps: int = 64,
+                      joint=(1, 0.0)) -> BrittleSpecimen:
     """The :class:`BrittleSpecimen` (``kind``: ``"brazilian"`` or ``"uniaxial"``) of every
     packing, padded to the largest disk and contact counts (plus the ghosts needed for the
     extra slots) with the common length unit of the mean radius, stacked along a leading
-    axis: one compiled study serves them all."""
+    axis: one compiled study serves them all. ``joint``: ``(elements, radius multiplier)``
+    of the bonds (:func:`jaxdem.geometry.flat_joints`)."""
     capacity, length = ensemble_padding(packings, bond_gap)  # packings: Packing or Specimen
     specimens = []
     for index, packing in enumerate(packings):
         try:
-            specimens.append(_between_platens(packing, bond_gap, steps, kind, capacity, length))
+            specimens.append(_between_platens(packing, bond_gap, steps, kind, capacity, length, joint))
         except jd.errors.JaxdemError as exc:
             raise type(exc)(f"packing {index}: {exc}") from exc
     return jax.tree.map(lambda *a: jnp.stack(a), *specimens)
@@ -191,24 +205,26 @@ class StrengthEnsemble:
     adjoint solves; :meth:`info` the members' :class:`~jaxdem.solve.brittle_peak.PeakInfo`
     (breaks, bracketed, the saw-tooth curves); :meth:`run` both."""
 
-    def __init__(self, specimens, kind: str, bond_gap: float, steps: int = 400):
-        self.stacked = specimen_ensemble(specimens, kind, bond_gap, steps)
+    def __init__(self, specimens, kind: str, bond_gap: float, steps: int = 400, joint=(1, 0.0)):
+        self.stacked = specimen_ensemble(specimens, kind, bond_gap, steps, joint)
         # lax.map, not vmap: the members' sparsity patterns differ, and KLU batches one pattern only
         self._run = jax.jit(lambda stacked, *law: jax.lax.map(lambda s: s.peak(*law), stacked))
 
     def __len__(self) -> int:
         return int(self.stacked.stress_per_load.shape[0])
 
-    def run(self, kn, kt, tensile, cohesion, tan_phi, tan_phi_r=None):
-        """``(strengths, info)`` of every member, one call."""
+    def run(self, kn, kt, tensile, cohesion, tan_phi, tan_phi_r=None, joint_width=None):
+        """``(strengths, info)`` of every member, one call (``joint_width``: the bonds'
+        radius multiplier, default the ensemble's own)."""
         return self._run(self.stacked, kn, kt, tensile, cohesion, tan_phi,
-                         tan_phi if tan_phi_r is None else tan_phi_r)
+                         tan_phi if tan_phi_r is None else tan_phi_r,
+                         self.stacked.joint_width if joint_width is None else joint_width)
 
-    def __call__(self, *law):
-        return self.run(*law)[0]
+    def __call__(self, *law, **joint):
+        return self.run(*law, **joint)[0]
 
-    def info(self, *law):
-        return self.run(*law)[1]
+    def info(self, *law, **joint):
+        return self.run(*law, **joint)[1]
 
 
 def tension_strip(nx: int, ny: int, steps: int = 64) -> BrittleSpecimen:
@@ -226,8 +242,8 @@ def tension_strip(nx: int, ny: int, steps: int = 64) -> BrittleSpecimen:
     fixed = np.zeros((packing.n, 3), dtype=bool)
     fixed[(y < y.min() + 0.5) | (y > y.max() - 0.5)] = True
     top = np.flatnonzero(y > y.max() - 0.5)
-    return _brittle(jd.spfc_system(topology, fixed=fixed), topology, top, 1.0 / cell[0], cell[0] / 2.0, 1.0, steps,
-                    cell[0] / 2.0)
+    return _brittle(jd.spfc_system(topology, fixed=fixed), jd.geometry.flat_joints(topology), top, 1.0 / cell[0],
+                    cell[0] / 2.0, 1.0, steps, cell[0] / 2.0)
 
 
 def _field(key, value, n, correlated):

@@ -42,9 +42,11 @@ def periodic_elastic_test(topology):
 PAST_PEAK = 0.2  # a platen run stops when its load has fallen this fraction below its peak
 
 
-def glued_platens(specimen, bond_gap, capacity=None, length=None):
-    """``(system, faces, height, topology)``: the SPFC system of ``specimen`` (bonds across
-    gaps up to ``bond_gap``, their ``topology``) with every DOF of the disks on its bottom
+def glued_platens(specimen, bond_gap, capacity=None, length=None, joint=(1, 0.0)):
+    """``(system, faces, height, joints)``: the SPFC system of ``specimen`` (bonds across
+    gaps up to ``bond_gap``, each a flat joint of ``joint = (elements, radius multiplier)``:
+    :func:`jaxdem.geometry.flat_joints`, whose ``topology`` the system is built on; the
+    default is the contact bond) with every DOF of the disks on its bottom
     and top faces prescribed (rigid platens glued to them); ``faces``: the disk indices on
     the bottom, top, left and right faces; ``height``: between the bottom and top faces.
 
@@ -66,10 +68,11 @@ def glued_platens(specimen, bond_gap, capacity=None, length=None):
     topology = jd.detect_contacts(packing, contact_tol=bond_gap)
     if capacity is not None:
         topology = jd.geometry.padded_with_ghosts(topology, *capacity)
+    joints = jd.geometry.flat_joints(topology, *joint)
     fixed = np.zeros((topology.n_bodies, 3), dtype=bool)
     fixed[faces[0]] = fixed[faces[1]] = True
     fixed[packing.n:] = True
-    return jd.spfc_system(topology, fixed=fixed, length=length), faces, height, topology
+    return jd.spfc_system(joints.topology, fixed=fixed, length=length), faces, height, joints
 
 
 def disks_of(specimen) -> jd.geometry.Packing:
@@ -93,7 +96,7 @@ def specimen_diameter(specimen) -> float:
     return float(2.0 * np.max(np.linalg.norm(specimen.x, axis=1) + specimen.r))
 
 
-def _platen_run(specimen, bond_gap, width, fractions, confinement=0.0, capacity=None, length=None):
+def _platen_run(specimen, bond_gap, width, fractions, confinement=0.0, capacity=None, length=None, joint=(1, 0.0)):
     """``(run, top, height, parts)``: ``specimen`` (:func:`glued_platens`) squeezed between rigid platens glued to the
     disks that touch its bottom and top faces (their DOFs prescribed: the bottom held,
     the top moved down; no wall contacts, hence no frictional sliding mode).
@@ -105,9 +108,11 @@ def _platen_run(specimen, bond_gap, width, fractions, confinement=0.0, capacity=
     thickness) presses the free disks touching the left and right faces inward, each with
     ``confinement * 2 r`` from the first increment on (a biaxial test). ``capacity``,
     ``length``: as :func:`glued_platens` (specimens padded to one shape share one
-    compilation). ``parts``: ``(system, unit path, side load)``, the arguments of
-    :func:`squeeze`."""
-    system, (bottom, top, left, right), height, _ = glued_platens(specimen, bond_gap, capacity, length)
+    compilation). ``joint``: the bonds' ``(elements, radius multiplier)`` (flat joints; the
+    law's stiffnesses and strengths are per bond). ``parts``: ``(system, unit path, side
+    load, the elements' shares)``, the arguments of :func:`squeeze`."""
+    system, (bottom, top, left, right), height, joints = glued_platens(specimen, bond_gap, capacity, length, joint)
+    share = jnp.asarray(joints.share)
     packing = disks_of(specimen)
     unit = np.zeros((len(fractions), system.n_bodies, 3))
     unit[:, top, 1] = -np.asarray(fractions)[:, None] * height
@@ -119,20 +124,21 @@ def _platen_run(specimen, bond_gap, width, fractions, confinement=0.0, capacity=
     load = jnp.asarray(load)
 
     def run(kn, kt, tensile, cohesion, tan_phi, strain):
-        return squeeze(system, unit, load, kn, kt, tensile, cohesion, tan_phi, strain, width)
+        return squeeze(system, unit, load, share, kn, kt, tensile, cohesion, tan_phi, strain, width)
 
-    return run, top, height, (system, unit, load)
+    return run, top, height, (system, unit, load, share)
 
 
-def squeeze(system, unit, load, kn, kt, tensile, cohesion, tan_phi, strain, width):
+def squeeze(system, unit, load, share, kn, kt, tensile, cohesion, tan_phi, strain, width):
     """The incremental run of :func:`_platen_run` on one system: the prescribed ``strain *
-    unit`` path with the side ``load``; a pure function of its arguments, so that an
-    ensemble of systems padded to one shape runs it under one ``lax.map``."""
+    unit`` path with the side ``load``, each contact holding its ``share`` of the bond law;
+    a pure function of its arguments, so that an ensemble of systems padded to one shape
+    runs it under one ``lax.map``."""
     from jaxdem.contact import bond_params
     from jaxdem.solve.incremental import LoadPath, run_spfc
 
-    law = bond_params(system.n_contacts, kn=kn, kt=kt, tensile=tensile, cohesion=cohesion, tan_phi=tan_phi,
-                      width=width)
+    law = bond_params(system.n_contacts, kn=share * kn, kt=share * kt, tensile=share * tensile,
+                      cohesion=share * cohesion, tan_phi=tan_phi, width=width)
     return run_spfc(system, law, LoadPath(load, strain * unit), stop_after_drop=PAST_PEAK)
 
 
@@ -155,16 +161,17 @@ class PlatenTest:
     largest load over the converged increments: a brittle specimen loses equilibrium
     there, and the run stops once the load has dropped past it. With ``capacity`` and
     ``length`` (:func:`glued_platens`), tests of one ensemble padded to one shape share
-    one compilation (:func:`ensemble_tests`).
+    one compilation (:func:`ensemble_tests`); ``joint``: the bonds' flat joints
+    (:func:`glued_platens`).
     """
 
     def __init__(self, specimen, width: float = 0.05, bond_gap: float = 0.05, rising: int = 6,
                  window=(0.75, 1.3), resolution: float = 0.01, confinement: float = 0.0, capacity=None,
-                 length=None):
+                 length=None, joint=(1, 0.0)):
         self.fine = int(round((window[1] - window[0]) / resolution))
         self.fractions = np.concatenate([np.linspace(0.0, window[0], rising + 1),
                                          np.linspace(*window, self.fine + 1)[1:]])
-        padding = dict(confinement=confinement, capacity=capacity, length=length)
+        padding = dict(confinement=confinement, capacity=capacity, length=length, joint=joint)
         self.run, self.top, self.height, self.parts = _platen_run(specimen, bond_gap, width, self.fractions,
                                                                   **padding)
         self.coarse = _platen_run(specimen, bond_gap, width, np.linspace(0.0, 1.0, len(self.fractions)),
@@ -300,9 +307,9 @@ class PlatenEnsemble:
         travel = jnp.asarray([t.travel for t in self.tests])
 
         def one(member):
-            (system, unit, load), top, scale, radius, trav = member
+            (system, unit, load, share), top, scale, radius, trav = member
             strain = trav * failure_strain(kn, tensile, cohesion, radius)
-            result = squeeze(system, unit, load, kn, kt, tensile, cohesion, tan_phi, strain, self.width)
+            result = squeeze(system, unit, load, share, kn, kt, tensile, cohesion, tan_phi, strain, self.width)
             platen = -jnp.sum(result.reaction[:, :, 1] * top, axis=1)
             return scale * jnp.max(jnp.where(result.converged, platen, -jnp.inf))
 

@@ -29,7 +29,7 @@ from matplotlib.collections import LineCollection, PatchCollection, PolyCollecti
 from matplotlib.patches import Circle  # noqa: E402
 
 STRESS_NAMES = ("stress xx", "stress yy", "stress xy")
-BLUE, RED = (0.1, 0.3, 0.8, 1.0), (0.85, 0.1, 0.1, 1.0)
+BLUE, RED, ORANGE = (0.1, 0.3, 0.8, 1.0), (0.85, 0.1, 0.1, 1.0), (0.95, 0.55, 0.1, 1.0)
 
 
 def _save(fig, path) -> Path:
@@ -108,11 +108,24 @@ def crack_map(scene, intact, path, title=None, U=None) -> Path:
         keep = topo.mask & (topo.j < topo.n_disks)
         fig, ax = _spfc_axes(scene)
         _disks(ax, scene.packing)
-        ax.add_collection(LineCollection(_segments(scene, keep & ~broken), colors="0.6", linewidths=0.4))
-        ax.add_collection(LineCollection(_segments(scene, keep & broken), colors=[RED], linewidths=2.0))
-        count = f"{int((keep & broken).sum())} of {int(keep.sum())} bonds broken"
+        if scene.joints is not None:  # bonds with width: a joint's colour is its broken share
+            first = np.unique(scene.joints.bond, return_index=True)[1]
+            lost = 1.0 - scene.joints.intact_fraction(np.asarray(intact) >= 0.5)
+            part = keep[first] & (lost > 1e-9) & (lost < 1.0 - 1e-9)
+            whole = keep[first] & (lost >= 1.0 - 1e-9)
+            for joints, colour, width in ((keep[first] & (lost <= 1e-9), "0.6", 0.4), (part, ORANGE, 1.2),
+                                          (whole, RED, 2.0)):
+                slots = np.zeros(len(keep), dtype=bool)
+                slots[first[joints]] = True  # one element slot draws its joint
+                ax.add_collection(LineCollection(_segments(scene, slots), colors=[colour], linewidths=width))
+            count = (f"{int(whole.sum())} of {int(keep[first].sum())} joints broken (red), "
+                     f"{int(part.sum())} partly (orange)")
+        else:
+            ax.add_collection(LineCollection(_segments(scene, keep & ~broken), colors="0.6", linewidths=0.4))
+            ax.add_collection(LineCollection(_segments(scene, keep & broken), colors=[RED], linewidths=2.0))
+            count = f"{int((keep & broken).sum())} of {int(keep.sum())} bonds broken (red)"
     ax.autoscale_view()
-    ax.set_title(title or f"{scene.title}\ncrack map: {count} (red)", fontsize=10)
+    ax.set_title(title or f"{scene.title}\ncrack map: {count}", fontsize=10)
     return _save(fig, path)
 
 

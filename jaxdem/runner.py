@@ -67,7 +67,7 @@ def _grid(scene, U, force, intact=None):
 
     if scene.model == "fhem":
         return fhem_grid(scene.mesh, U, _stress(scene, U, force), cell_data=_cell_damage(scene, intact))
-    return spfc_grid(scene.topology, U, force, intact)
+    return spfc_grid(scene.topology, U, force, intact, scene.joints)
 
 
 def _cell_damage(scene, intact):

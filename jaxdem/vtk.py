@@ -3,7 +3,8 @@
 - :func:`spfc_grid`: the disks as points (a ``vertex`` cell each) with point data
   ``radius``, ``displacement`` ``(u_x, u_y, 0)`` and ``rotation``, and the disk-disk
   contacts as ``line`` cells with cell data ``N``, ``Q`` (tension positive) and
-  ``intact`` (1 bonded, 0 broken; padding slots and wall contacts are left out). In
+  ``intact`` (1 bonded, 0 broken; padding slots and wall contacts are left out; bonds
+  with width: one line per joint, its moment ``M`` and bonded share ``intact``). In
   ParaView show the points as spheres scaled by ``radius`` (Point Gaussian), the lines
   coloured by ``N`` (force chains) or ``intact`` (crack map).
 - :func:`fhem_grid`: every FHEM cell as a ``polygon`` with its own corner points (the
@@ -32,26 +33,39 @@ def _xyz(xy):
     return np.column_stack([xy, np.zeros(len(xy))])
 
 
-def spfc_grid(topology, displacement, force=None, intact=None):
+def spfc_grid(topology, displacement, force=None, intact=None, joints=None):
     """A ``meshio.Mesh`` of an SPFC state (module docstring): ``topology`` from
     ``detect_contacts``, ``displacement`` ``(n_bodies, dpb)``, ``force`` ``(nc, 2)``,
-    ``intact`` ``(nc,)`` (default: every bond intact)."""
+    ``intact`` ``(nc,)`` (default: every bond intact). With ``joints`` (bonds with width,
+    :func:`~jaxdem.geometry.flat_joints`; ``topology`` its element topology) there is one
+    line per joint: ``N``, ``Q`` summed over its elements, its moment ``M`` on disk ``i``
+    and ``intact`` the bonded share of its width (partly cracked joints between 0 and 1)."""
     meshio = _meshio()
-    nd = topology.n_disks
-    U = np.asarray(displacement, dtype=np.float64)[:nd]
-    keep = np.asarray(topology.mask) & (np.asarray(topology.j) < nd)
-    lines = np.stack([topology.i[keep], topology.j[keep]], axis=1)
     F = np.zeros((topology.n_contacts, 2)) if force is None else np.asarray(force, dtype=np.float64)
     bonded = np.ones(topology.n_contacts) if intact is None else np.asarray(intact, dtype=np.float64)
+    moment = None
+    if joints is not None:
+        first = np.unique(joints.bond, return_index=True)[1]  # one element slot per joint
+        F, moment, bonded = joints.per_joint(F), joints.moment(F), joints.intact_fraction(bonded)
+        i, j, mask = (np.asarray(a)[first] for a in (topology.i, topology.j, topology.mask))
+    else:
+        i, j, mask = topology.i, topology.j, np.asarray(topology.mask)
+    nd = topology.n_disks
+    U = np.asarray(displacement, dtype=np.float64)[:nd]
+    keep = mask & (np.asarray(j) < nd)
+    lines = np.stack([i[keep], j[keep]], axis=1)
     vertex_zeros = np.zeros(nd)
+    cell_data = {"N": [vertex_zeros, F[keep, 0]], "Q": [vertex_zeros, F[keep, 1]],
+                 "intact": [np.ones(nd), bonded[keep]]}
+    if moment is not None:
+        cell_data["M"] = [vertex_zeros, moment[keep]]
     return meshio.Mesh(
         _xyz(topology.centre[:nd]),
         [("vertex", np.arange(nd)[:, None]), ("line", lines)],
         point_data={"radius": np.asarray(topology.radius, dtype=np.float64),
                     "displacement": _xyz(U[:, :2]),
                     "rotation": U[:, 2] if U.shape[1] == 3 else vertex_zeros},
-        cell_data={"N": [vertex_zeros, F[keep, 0]], "Q": [vertex_zeros, F[keep, 1]],
-                   "intact": [np.ones(nd), bonded[keep]]},
+        cell_data=cell_data,
     )
 
 

@@ -24,6 +24,7 @@ def test_every_specimen_of_the_main_job_is_shipped(material):
     for seed in material.seeds:
         for kind, n in (("cell", material.cell), ("rectangle", material.specimen), ("disc", material.disc)):
             assert specimen(kind, n, seed, material.bond_gap, material.fraction)[1] == "shipped", (kind, n, seed)
+    for seed in material.twin_seeds:
         for radius in material.twins:
             assert tunnel_twin(TUNNEL, radius, seed, material.bond_gap, material.fraction)[1] == "shipped"
 

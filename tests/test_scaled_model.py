@@ -9,8 +9,12 @@ import jax
 import numpy as np
 import pytest
 
+import jaxdem as jd
 from calibration.labdata import load_lab
+from calibration.material import PACKINGS, Material, specimen_file
 from calibration.scaled_model import GAUGES, Tunnel, fhem_gauges, spfc_tunnel, tunnel_twin
+from calibration.virtual_lab import ensemble_padding
+from jaxdem.geometry.specimens import elastic_skin
 
 LAB = Path(__file__).parents[1] / "calibration" / "examples" / "granite"
 
@@ -63,3 +67,55 @@ def test_spfc_twin_gradients_match_central_differences(spfc):
         minus[k] -= h
         fd = (float(crown(*plus)) - float(crown(*minus))) / (2 * h)
         assert float(g) == pytest.approx(fd, rel=1e-6)  # measured
+
+
+def test_elastic_skin_of_a_lattice_has_its_closed_form():
+    """Triangular lattice of spacing 2 (branches at 0 and +-60 degrees): half the mean
+    normal extent of a bond is (2 + 1 + 1) / 6 = 2/3 across x-faces and
+    (0 + sqrt 3 + sqrt 3) / 6 = 1/sqrt 3 across y-faces."""
+    packing, cell = jd.geometry.triangular_periodic_cell(8, 8)
+    np.testing.assert_allclose(elastic_skin(packing, cell, 0.01), [2.0 / 3.0, 1.0 / np.sqrt(3.0)], rtol=1e-12)
+
+
+def test_elastic_skin_of_the_material_is_isotropic():
+    """The material's random packing: both skins are l / pi for its mean bond length l
+    (isotropic bonds; measured within 1.5 %)."""
+    cut = jd.geometry.load_specimen(PACKINGS / specimen_file("cell", 1000, 0, 0.15, 0.82))
+    skin = elastic_skin(cut.packing, cut.cell, 0.15)
+    bonds = jd.detect_contacts(cut.packing, cell=cut.cell, contact_tol=0.15)
+    length = np.linalg.norm(bonds.branch[bonds.mask], axis=1).mean()
+    np.testing.assert_allclose(skin, length / np.pi, rtol=0.03)
+
+
+def test_a_twin_is_cut_where_its_elastic_skin_meets_the_model():
+    """The cut lies the skin outside the nominal square (periodic images fill it), the
+    opening's cut inside the nominal opening, and the scaled twin's nominal body is the
+    tunnel's."""
+    tunnel = Tunnel(width=0.2, radius=0.03)
+    twin = tunnel_twin(tunnel, mean_radius=6e-3)[0]
+    (x0, y0, x1, y1), radius = twin.nominal()
+    np.testing.assert_allclose([x0, y0, x1, y1, radius], [0.0, 0.0, 0.2, 0.2, 0.03], atol=1e-12)
+    free, gripped, hole = np.array(twin.offsets) / twin.packing.r.mean()
+    assert 0.6 < free < 0.7 and 1.3 < gripped < 1.4 and 0.6 < hole < 0.7
+    x = twin.packing.x
+    assert x[:, 0].min() < 0.0 < 0.2 < x[:, 0].max() and x[:, 1].min() < 0.0
+    assert np.linalg.norm(x - tunnel.centre, axis=1).min() < 0.03
+
+
+def test_finest_twins_predict_the_lab_gauges():
+    """The main job's finest twins (2.5 mm disks, 16 shipped packings, padded to one shape)
+    with the springs of its stage 1 predict the FHEM lab record gauge by gauge. Measured
+    errors of the mean (standard error): crown +0.11 % (0.37), invert +1.5 % (2.5),
+    convergence -1.7 % (3.7), load +2.0 % (1.0); the centre cut without the skin offset
+    gave crown +1.2 %, invert -11.3 %, convergence +6.3 % over 8 packings."""
+    material, tunnel = Material(), Tunnel(steps=1)
+    lab = next(t for t in load_lab(LAB / "lab.toml") if t.type == "gauges")
+    last = np.array([lab.curve[g][-1] for g in GAUGES])
+    twins = [tunnel_twin(tunnel, 2.5e-3, seed, material.bond_gap, material.fraction)
+             for seed in material.twin_seeds]
+    assert all(origin == "shipped" for _, origin in twins)
+    padding = ensemble_padding([twin for twin, _ in twins], material.bond_gap)
+    readings = np.array([np.asarray(spfc_tunnel(tunnel, twin, material.bond_gap, padding)[0](9.2424e10, 3.2019e10))[-1]
+                         for twin, _ in twins])
+    error = readings.mean(axis=0) / last - 1.0
+    assert abs(error[0]) < 0.01 and abs(error[1]) < 0.06 and abs(error[2]) < 0.06 and abs(error[3]) < 0.04, error

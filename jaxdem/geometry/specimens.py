@@ -10,6 +10,15 @@ with fewer than ``min_bonds`` bonds (gaps up to ``bond_gap`` mean radii) and of 
 disks of mechanisms (chains of two-bond disks; :func:`~jaxdem.geometry.remove_mechanisms`). Its interior
 is then the periodic cell's material, up to the cut.
 
+A centre cut is not where the material's elastic surface lies: the bonds that cross it
+are lost, so the cut acts as a free surface about ``l / pi`` inside it (``l`` the mean
+bond length; :func:`elastic_skin`), and a glued face as a platen ``(1 + GRIP) r - l / pi``
+inside. The scaled model's twin (:func:`tunnel_specimen`) is cut that far outside its
+nominal faces, so that the body the springs see is the model's. The UCS rectangles and
+Brazilian discs keep the plain cut, and their strengths are read on the cut's size: their
+free sides then carry about 3 % less than the nominal width would at 1 000 disks
+(``2 l / pi`` over a width of 44 mean radii), inside the ensembles' 13-21 % scatter.
+
 A :class:`Specimen` is the disks and the cut:
 
 - ``kind``: ``"cell"`` (the periodic packing itself; ``box`` is the cell),
@@ -57,6 +66,8 @@ class Specimen:
     - `radius`: the disc's radius, or the tunnel's opening radius (else 0).
     - `centre`: the opening's centre (tunnels), else the box centre.
     - `recipe`: the generator's arguments (saved with the specimen).
+    - `offsets`: ``(free sides, glued faces, opening)``: how far the cut lies outside the
+      modelled body (:meth:`nominal`; the elastic skin of :func:`tunnel_specimen`), else zeros.
     """
 
     packing: Packing
@@ -65,6 +76,7 @@ class Specimen:
     radius: float = 0.0
     centre: tuple[float, float] | None = None
     recipe: dict = field(default_factory=dict, compare=False)
+    offsets: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
     def __post_init__(self):
         if self.kind not in KINDS:
@@ -88,6 +100,13 @@ class Specimen:
     @property
     def height(self) -> float:
         return self.box[3] - self.box[1]
+
+    def nominal(self) -> tuple[tuple[float, float, float, float], float]:
+        """``(box, radius)`` of the body the specimen models: the cut moved by the elastic
+        skin (``offsets``, :func:`tunnel_specimen`)."""
+        free, gripped, hole = self.offsets
+        x0, y0, x1, y1 = self.box
+        return (x0 + free, y0 + gripped, x1 - free, y1 - gripped), self.radius + hole
 
     def faces(self, grip: float = GRIP) -> tuple[np.ndarray, ...]:
         """Indices of the disks on the bottom, top, left and right faces: those that the cut
@@ -123,13 +142,14 @@ class Specimen:
     def scaled(self, factor: float) -> "Specimen":
         """The specimen with every length multiplied by ``factor``."""
         return Specimen(self.packing.scaled(factor), self.kind, tuple(factor * b for b in self.box),
-                        factor * self.radius, tuple(factor * c for c in self.centre), dict(self.recipe))
+                        factor * self.radius, tuple(factor * c for c in self.centre), dict(self.recipe),
+                        tuple(factor * o for o in self.offsets))
 
     def save(self, path: str | Path) -> None:
         """Write the specimen as ``.npz`` (centres, radii, cut and recipe; exact bits)."""
         np.savez(Path(path), x=self.packing.x, r=self.packing.r, box=np.array(self.box),
                  radius=self.radius, centre=np.array(self.centre), kind=self.kind,
-                 recipe=json.dumps(self.recipe, sort_keys=True))
+                 recipe=json.dumps(self.recipe, sort_keys=True), offsets=np.array(self.offsets))
 
 
 def load_specimen(path: str | Path) -> Specimen:
@@ -138,7 +158,8 @@ def load_specimen(path: str | Path) -> Specimen:
     try:
         with np.load(path) as data:
             return Specimen(Packing(data["x"], data["r"]), str(data["kind"]), tuple(data["box"]),
-                            float(data["radius"]), tuple(data["centre"]), json.loads(str(data["recipe"])))
+                            float(data["radius"]), tuple(data["centre"]), json.loads(str(data["recipe"])),
+                            tuple(data["offsets"]) if "offsets" in data else (0.0, 0.0, 0.0))
     except (OSError, KeyError, ValueError) as err:
         raise InvalidGeometryError(f"{path}: not a saved specimen ({err})") from None
 
@@ -183,15 +204,52 @@ def disc_specimen(n: int, bond_gap: float, flat: float = 0.35, seed: int = 0, fr
     return Specimen(kept, "disc", (-radius, -h, radius, h), radius=radius, centre=(0.0, 0.0), recipe=recipe)
 
 
+def elastic_skin(packing: Packing, cell, bond_gap: float) -> np.ndarray:
+    """``(d_x, d_y)``: how far inside a centre cut the elastic surface of the material
+    lies, for cut lines normal to ``x`` and to ``y`` (mean radii).
+
+    A cut by disk centres keeps a bond only when both its ends are inside. At depth ``y``
+    below the cut, the bonds of normal extent ``h = |b . e|`` (branch ``b``, cut normal
+    ``e``) survive in the share ``min(1, y / h)``, so the missing stiffness integrates to
+    ``E[h] / 2``: the cut acts as a free surface that far inside (``l / pi`` for isotropic
+    bonds of length ``l``; about ``0.64`` mean radii here). A face glued to a platen
+    mirrors it: the glued disks are rigid, the bonds that leave them are elastic over
+    their whole length, so the elastic body starts ``E[h] / 2`` below the glued layer's
+    top. The means run over the periodic packing's bonds (gaps up to ``bond_gap``)."""
+    from .contacts import detect_contacts
+
+    bonds = detect_contacts(packing, cell=cell, contact_tol=bond_gap)
+    return 0.5 * np.abs(bonds.branch[bonds.mask]).mean(axis=0)
+
+
 def tunnel_specimen(n: int, hole: float, bond_gap: float, seed: int = 0, fraction: float = 0.82,
                     min_bonds: int = 2) -> Specimen:
-    """A square block of about ``n`` disks (before the cut) with a circular opening of
-    radius ``hole`` times the block's side at its centre: the centres of a square periodic
-    packing outside the opening, disks with fewer than ``min_bonds`` bonds removed."""
+    """A square block of about ``n`` disks (the periodic packing's cell, side ``W``) with a
+    circular opening of radius ``R = hole W`` at its centre, glued to platens at its
+    bottom and top faces, free at its sides and in the opening.
+
+    Every face is cut by disk centres where the material's elastic surface
+    (:func:`elastic_skin`) falls on the nominal face: the free sides ``d_x`` outside the
+    nominal square, the opening at ``R - (d_x + d_y) / 2``, the glued faces
+    ``(1 + GRIP) - d_y`` outside it (a platen grips the disks whose centres lie within
+    ``r + GRIP`` of its cut line). The disks outside the cell are its periodic images.
+    Without this offset the centre cut makes the opening act larger and the block
+    shorter and narrower (the scaled model's invert then reads 20 % low at 5 mm disks,
+    DESIGN.md section 7). Disks with fewer than ``min_bonds`` bonds are removed.
+    ``box`` and ``radius`` are the cut, ``offsets`` how far it lies outside the nominal
+    square and opening (:meth:`Specimen.nominal`)."""
     packing, cell = random_periodic_cell(n, fraction, dispersity=DISPERSITY, seed=seed)
-    centre = 0.5 * cell
-    keep = np.linalg.norm(packing.x - centre, axis=1) >= hole * cell[0]
-    kept = remove_mechanisms(packing.subset(keep), bond_gap, min_bonds)
+    free_x, free_y = elastic_skin(packing, cell, bond_gap)
+    gripped, free_hole = (1.0 + GRIP) * packing.r.mean() - free_y, 0.5 * (free_x + free_y)
+    images = np.array([[a, b] for a in (-1, 0, 1) for b in (-1, 0, 1)]) * cell
+    x = (packing.x[None] + images[:, None]).reshape(-1, 2)
+    r = np.tile(packing.r, len(images))
+    centre, radius = 0.5 * cell, hole * cell[0] - free_hole
+    box = (-free_x, -gripped, cell[0] + free_x, cell[1] + gripped)
+    keep = (x[:, 0] >= box[0]) & (x[:, 0] <= box[2]) & (x[:, 1] >= box[1]) & (x[:, 1] <= box[3])
+    keep &= np.linalg.norm(x - centre, axis=1) >= radius
+    kept = remove_mechanisms(Packing(x[keep], r[keep]), bond_gap, min_bonds)
     recipe = dict(kind="tunnel", n=n, hole=hole, bond_gap=bond_gap, seed=seed, fraction=fraction,
-                  min_bonds=min_bonds)
-    return Specimen(kept, "tunnel", (0.0, 0.0, *cell), radius=hole * cell[0], centre=tuple(centre), recipe=recipe)
+                  min_bonds=min_bonds, skin="elastic")
+    return Specimen(kept, "tunnel", box, radius=radius, centre=tuple(centre), recipe=recipe,
+                    offsets=(float(free_x), float(gripped), float(free_hole)))

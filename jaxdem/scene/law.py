@@ -53,12 +53,13 @@ class Increments:
                     stop_after_drop=self.stop_after_drop)
 
 
-def read_law(data: dict, n: int, kn, kt, wall=None, shear_breaks: bool = True, strength: str = "force"):
+def read_law(data: dict, n: int, kn, kt, wall=None, shear_breaks: bool = True, strength: str = "force", share=1.0):
     """:class:`~jaxdem.contact.bond.BondParams` of the ``[law]`` table for ``n`` contacts
     with stiffnesses ``kn``, ``kt``; ``wall`` marks contacts with a platen (no tensile
     strength or cohesion, friction ``wall_tan_phi``); ``strength`` is the kind of unit of
-    the strengths (``"force"`` for SPFC contacts, ``"stress"`` for FHEM interfaces).
-    ``None`` without a ``[law]``."""
+    the strengths (``"force"`` for SPFC contacts, ``"stress"`` for FHEM interfaces);
+    ``share``: each contact's share of its bond's strengths (the elements of a bond with
+    width, :func:`~jaxdem.geometry.flat_joints`). ``None`` without a ``[law]``."""
     if "law" not in data:
         if "increments" in data:
             raise SceneError("[increments] needs a [law]: a linear scene is one solve, its response is "
@@ -72,7 +73,9 @@ def read_law(data: dict, n: int, kn, kt, wall=None, shear_breaks: bool = True, s
     tan_phi = number(law, "tan_phi", w, 0.0, non_negative=True)
     tan_phi_r = number(law, "tan_phi_r", w, tan_phi, non_negative=True)
     kinds = {"exponent": None, "delta_ref": "length", "k0": strength}
-    optional = {k: number(law, k, w, positive=True, kind=u) for k, u in kinds.items() if k in law}
+    optional = {k: number(law, k, w, positive=True, kind=u) * (share if u == strength else 1.0)
+                for k, u in kinds.items() if k in law}
+    tensile, cohesion = tensile * np.asarray(share), cohesion * np.asarray(share)
     wall = np.zeros(n, bool) if wall is None else np.asarray(wall)
     wall_phi = number(law, "wall_tan_phi", w, tan_phi, non_negative=True)
     try:

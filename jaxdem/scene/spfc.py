@@ -8,7 +8,11 @@ the user's consistent units) is documented in the README; in short::
     [packing]      csv = "file.csv" | yade = "file.txt" | lattice = {nx, ny, radius}
                    | random = {n, fraction, dispersity, distribution, aspect, seed}
                    contact_tol, overlap_tol, scale, remove_floating, min_contacts
-    [springs]      kn, kt, wall_kn, wall_kt, rotations
+    [springs]      kn, kt, wall_kn, wall_kt, rotations,
+                   elements, radius_multiplier (bonds with width: each disk-disk bond a
+                   flat joint of ``elements`` elements across 2 radius_multiplier r,
+                   :func:`~jaxdem.geometry.flat_joints`; stiffnesses and strengths are
+                   per bond, each element holds its share)
     [gravity]      density, g = [gx, gy], thickness
     [eigenforces]  lambda_n, lambda_t
     [solver]       method = "auto" | "cholesky" | "direct" | "cg"
@@ -32,13 +36,13 @@ import numpy as np
 from ..contact.bond import BondParams
 from ..errors import SceneError
 from ..geometry import (
-    ContactTopology, Packing, Wall, detect_contacts, platen, random_packing, read_csv, read_yade,
-    remove_floating, triangular_packing,
+    ContactTopology, FlatJoints, Packing, Wall, detect_contacts, flat_joints, platen, random_packing, read_csv,
+    read_yade, remove_floating, triangular_packing,
 )
 from ..models.spfc import SPFCParams, SPFCSystem, spfc_params, spfc_system
 from .law import Increments, proportional_path, read_increments, read_law
 from ..solve.linear import METHODS
-from .schema import apply_dofs, check_keys, choice, flag, number, pair, read_toml
+from .schema import apply_dofs, check_keys, choice, flag, integer, number, pair, read_toml
 
 _KEYS = {
     "": {"title", "model", "packing", "springs", "gravity", "eigenforces", "solver", "walls", "disks", "law",
@@ -47,7 +51,7 @@ _KEYS = {
                 "remove_floating", "min_contacts"},
     "lattice": {"nx", "ny", "radius"},
     "random": {"n", "fraction", "dispersity", "distribution", "aspect", "seed"},
-    "springs": {"kn", "kt", "wall_kn", "wall_kt", "rotations"},
+    "springs": {"kn", "kt", "wall_kn", "wall_kt", "rotations", "elements", "radius_multiplier"},
     "gravity": {"density", "g", "thickness"},
     "eigenforces": {"lambda_n", "lambda_t"},
     "solver": {"method"},
@@ -63,7 +67,9 @@ def _check_keys(table: dict, kind: str, where: str) -> None:
 
 @dataclass(frozen=True)
 class SPFCScene:
-    """A loaded SPFC scene: packing, walls, topology, compiled-ready system and parameters."""
+    """A loaded SPFC scene: packing, walls, topology, compiled-ready system and parameters.
+    ``topology`` holds one slot per spring (per element of a bond with width);
+    ``joints`` (:class:`~jaxdem.geometry.FlatJoints`) maps them to their bonds."""
 
     title: str
     packing: Packing
@@ -74,6 +80,7 @@ class SPFCScene:
     method: str = "auto"
     law: BondParams | None = None
     increments: Increments | None = None
+    joints: FlatJoints | None = None
     model = "spfc"
 
     @property
@@ -107,7 +114,11 @@ class SPFCScene:
         overlap_tol = number(pk, "overlap_tol", "[packing]", 1e-6)
         if pk.get("remove_floating", False):
             packing = remove_floating(packing, contact_tol, int(pk.get("min_contacts", 2)), walls)
-        topology = detect_contacts(packing, walls, contact_tol=contact_tol, overlap_tol=overlap_tol)
+        elements = integer(sp, "elements", "[springs]", 1, minimum=1)
+        multiplier = number(sp, "radius_multiplier", "[springs]", 1.0, non_negative=True)
+        joints = flat_joints(detect_contacts(packing, walls, contact_tol=contact_tol, overlap_tol=overlap_tol),
+                             elements, multiplier)
+        topology = joints.topology
 
         nb = topology.n_bodies
         fixed = np.zeros((nb, dpb), dtype=bool)
@@ -125,8 +136,8 @@ class SPFCScene:
         kn = number(sp, "kn", "[springs]", kind="stiffness")
         kt = number(sp, "kt", "[springs]", kind="stiffness")
         wall = topology.is_wall_contact
-        kn_c = np.where(wall, number(sp, "wall_kn", "[springs]", kn, kind="stiffness"), kn)
-        kt_c = np.where(wall, number(sp, "wall_kt", "[springs]", kt, kind="stiffness"), kt)
+        kn_c = np.where(wall, number(sp, "wall_kn", "[springs]", kn, kind="stiffness"), kn) * joints.share
+        kt_c = np.where(wall, number(sp, "wall_kt", "[springs]", kt, kind="stiffness"), kt) * joints.share
 
         body_force = None
         if "gravity" in data:
@@ -144,10 +155,11 @@ class SPFCScene:
                              body_force=body_force)
         solver = data.get("solver", {})
         _check_keys(solver, "solver", "[solver]")
-        law = read_law(data, topology.n_contacts, kn_c, kt_c, wall=wall, strength="force")
+        law = read_law(data, topology.n_contacts, kn_c, kt_c, wall=wall, strength="force", share=joints.share)
         increments = None if law is None else read_increments(data, float(law.width))
         return cls(str(data.get("title", "SPFC scene")), packing, walls, topology, system, params,
-                   choice(solver, "method", "[solver]", METHODS, "auto"), law, increments)
+                   choice(solver, "method", "[solver]", METHODS, "auto"), law, increments,
+                   joints if elements > 1 else None)
 
     def check(self) -> None:
         """Name bad stiffnesses and unheld bodies (before an incremental run)."""

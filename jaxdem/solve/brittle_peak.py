@@ -136,7 +136,9 @@ def clear_cache() -> None:
 
 def _factor(K):
     """A cached CHOLMOD factor of the free-free intact matrix ``K`` (``cholespy``, or
-    SciPy's SuperLU without it)."""
+    SciPy's SuperLU without it); an assembly whose every DOF is prescribed has none."""
+    if K.shape[0] == 0:
+        return lambda rhs: np.zeros_like(rhs, dtype=np.float64)
     coo = K.tocoo()
     key = (K.shape[0], coo.nnz, hash(coo.data.tobytes()), hash(coo.row.tobytes()), hash(coo.col.tobytes()))
     with _factor_lock:

@@ -27,6 +27,7 @@ def wanted():
             yield "cell", material.cell, seed, material.bond_gap, material.fraction, {}
             yield "rectangle", material.specimen, seed, material.bond_gap, material.fraction, {}
             yield "disc", material.disc, seed, material.bond_gap, material.fraction, {}
+        for seed in material.twin_seeds:
             for radius in material.twins:
                 yield ("tunnel", twin_disks(TUNNEL, radius, material.fraction), seed, material.bond_gap,
                        material.fraction, {"hole": TUNNEL.radius / TUNNEL.width})

@@ -1,0 +1,268 @@
+"""Bonds with width (jaxdem.geometry.flat_joints): a joint of m elements across 2 lambda r.
+
+Against exact answers: one element is the contact bond to the bit; a two-disk joint's
+moment stiffness and moment at first crack are the closed forms of m point springs
+(the parallel bond's k_n I / A and N+ R / 3 as m grows); its partial cracking under
+combined opening and bending follows the hand calculation break by break; rigid motions
+load nothing; equilibrium holds; moving lambda by `widen` equals rebuilding the joints;
+the strength's gradient in lambda, the stiffnesses and strengths equals central
+differences."""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import jaxdem as jd
+from calibration.material import Material
+from calibration.strength_study import StrengthEnsemble, _between_platens
+from helpers import central_difference
+from jaxdem.contact.bond import RESIDUAL
+from jaxdem.solve import brittle_peak as bp
+from jaxdem.solve.static import solve_static
+
+MATERIAL = Material()
+KN, KT, TENSILE, COHESION, TAN_PHI = 9.24e10, 3.2e10, 4.8e5, 8.4e5, 0.5
+ANGLE = np.radians(30.0)
+N = np.array([np.cos(ANGLE), np.sin(ANGLE)])
+
+
+def _pair(elements, width, r_i=1.0, r_j=0.8):
+    """Two touching disks along ``N``: the joint, its system (disk 0 held) and the
+    contact point."""
+    packing = jd.geometry.Packing(np.array([[0.0, 0.0], (r_i + r_j) * N]), np.array([r_i, r_j]))
+    joints = jd.geometry.flat_joints(jd.detect_contacts(packing), elements, width)
+    fixed = np.ones((2, 3), dtype=bool)
+    return joints, jd.spfc_system(joints.topology, fixed=fixed), r_i * N
+
+
+def _motion(centre_j, point, delta, omega):
+    """Disk 1 opened by ``delta`` along ``N`` and rotated by ``omega`` about ``point``."""
+    arm = centre_j - point
+    U = np.zeros((2, 3))
+    U[1] = [delta * N[0] - omega * arm[1], delta * N[1] + omega * arm[0], omega]
+    return U
+
+
+def _specimen(kind, joint, seed=0, n=60):
+    (s,), _ = MATERIAL.strength_specimens(kind, n, (seed,))
+    return _between_platens(s, MATERIAL.bond_gap, 120, "uniaxial" if kind == "rectangle" else "brazilian",
+                            joint=joint)
+
+
+def test_one_element_is_the_contact_bond():
+    """``m = 1`` leaves every array of the topology as it was, whatever the width, so every
+    solver sees today's contact bonds; the strength test equals it to the bit."""
+    (cut,), _ = MATERIAL.strength_specimens("disc", 60, (0,))
+    topology = jd.detect_contacts(cut.packing, contact_tol=MATERIAL.bond_gap)
+    joints = jd.geometry.flat_joints(topology, 1, 0.7)
+    for name in ("i", "j", "normal", "point", "branch", "shift", "gap", "mask"):
+        np.testing.assert_array_equal(getattr(joints.topology, name), getattr(topology, name))
+    assert (joints.share == 1.0).all() and (joints.lever == 0.0).all()
+    law = (KN, KT, TENSILE, COHESION, TAN_PHI)
+    plain, _ = _specimen("disc", (1, 0.0)).peak(*law)
+    widened, _ = _specimen("disc", (1, 0.7)).peak(*law, joint_width=0.9)
+    assert float(widened) == float(plain)
+
+
+@pytest.mark.parametrize("elements", [1, 2, 3, 4, 16])
+def test_moment_stiffness_of_a_joint_has_its_closed_form(elements):
+    """Bending about the contact point (no opening, no slip): ``M = k_n (lambda r)^2
+    (m^2 - 1) / (3 m^2) omega`` with ``r = min(r_i, r_j)``, no net force, no shear; at
+    ``m = 16`` within 0.4 % of the parallel bond's ``k_n I / A = k_n (lambda r)^2 / 3``."""
+    width, omega = 0.7, 1e-3
+    joints, system, point = _pair(elements, width)
+    U = _motion(np.asarray(system.centre)[1], point, 0.0, omega)
+    solution = solve_static(system, jd.spfc_params(system, joints.per_element(KN), joints.per_element(KT),
+                                                   prescribed=U))
+    R = width * 0.8
+    moment = KN * R**2 * (elements**2 - 1) / (3.0 * elements**2) * omega
+    reaction = np.asarray(solution.reaction)
+    np.testing.assert_allclose(reaction[1, 2], moment, rtol=1e-12, atol=1e-12 * KN * R**2 * omega)
+    np.testing.assert_allclose(reaction[1, :2], 0.0, atol=1e-12 * KN * R * omega)
+    np.testing.assert_allclose(np.asarray(solution.contact_force)[:, 1], 0.0, atol=1e-12 * KN * R * omega)
+    if elements == 16:
+        assert reaction[1, 2] / (KN * R**2 / 3.0 * omega) - 1.0 == pytest.approx(-1.0 / 256, rel=1e-9)
+
+
+def _search_pair(elements, width, delta, omega, reading):
+    joints, system, point = _pair(elements, width)
+    U = _motion(np.asarray(system.centre)[1], point, delta, omega)
+    weights = np.zeros((2, 3))
+    weights[1] = reading
+    return joints, bp.search(system, joints.per_element(KN), joints.per_element(KT), joints.per_element(TENSILE),
+                             joints.per_element(20.0 * TENSILE), TAN_PHI, TAN_PHI, weights, U,
+                             breakable=np.ones(elements, bool), max_breaks=elements)
+
+
+@pytest.mark.parametrize("elements", [2, 4, 16])
+def test_first_crack_moment_of_a_joint_has_its_closed_form(elements):
+    """Pure bending: the outer element in tension reaches ``N+ / m`` first, at
+    ``M_1 = N+ lambda r (m + 1) / (3 m)``: the parallel bond's ``sigma_t I / R = N+ R / 3``
+    as ``m`` grows (``sigma = N / A + M R / I``)."""
+    width = 0.7
+    _, found = _search_pair(elements, width, 0.0, 1.0, [0.0, 0.0, 1.0])
+    R = width * 0.8
+    np.testing.assert_allclose(found.loads[0], TENSILE * R * (elements + 1) / (3.0 * elements), rtol=1e-10)
+
+
+def test_partial_cracking_under_opening_and_bending_follows_the_hand_calculation():
+    """Four elements at ``s = -3/4, -1/4, 1/4, 3/4`` of the half width ``R``, opened by
+    ``delta = R / 2`` and bent by ``omega = 1`` (the platen moves both together): element
+    ``k`` opens by ``d_k = R (1/2 - s_k)`` per unit travel, so the elements at ``s = -3/4,
+    -1/4, 1/4`` break, in that order, at travel ``N+ / (k_n d_k)`` (each holds
+    ``k_n / 4``), and the normal force then is ``travel k_n / 4 (sum of intact d_k +
+    residual * broken d_k)``; the fourth, closed, never reaches a limit. The joint's peak is
+    its first crack, and the search stops at the second, whose load is 37.5 % below it
+    (:data:`~jaxdem.solve.brittle_peak.PAST_PEAK`)."""
+    width = 0.7
+    R = width * 0.8
+    s = np.array([-0.75, -0.25, 0.25, 0.75])
+    d = R * (0.5 - s)
+    _, found = _search_pair(4, width, R / 2, 1.0, [N[0], N[1], 0.0])
+    travel = TENSILE / (KN * d[:2])
+    load = [t * KN / 4 * (d[k:].sum() + RESIDUAL * d[:k].sum()) for k, t in enumerate(travel)]
+    assert load[1] / load[0] == pytest.approx(0.625, rel=1e-5)
+    np.testing.assert_allclose(found.multipliers, travel, rtol=1e-10)
+    np.testing.assert_allclose(found.loads, load, rtol=1e-10, atol=1e-10 * load[0])
+    assert found.breaks == 0 and (found.crack == bp.INTACT).all()
+
+
+def test_rigid_motions_load_no_element_and_equilibrium_holds():
+    """A random packing's joints (m = 4, lambda = 0.8): a rigid translation and rotation
+    opens no element (jumps within 1e-14 of the motion); a static solve between glued
+    platens is in equilibrium (residual measured 1e-16)."""
+    (cut,), _ = MATERIAL.strength_specimens("rectangle", 60, (1,))
+    topology = jd.detect_contacts(cut.packing, contact_tol=MATERIAL.bond_gap)
+    joints = jd.geometry.flat_joints(topology, 4, 0.8)
+    system = jd.spfc_system(joints.topology)
+    x = cut.packing.x
+    t, w = np.array([2e-4, -1e-4]), 3e-3
+    U = np.column_stack([t[0] - w * x[:, 1], t[1] + w * x[:, 0], np.full(len(x), w)])
+    scale = np.abs(U).max()
+    assert np.abs(np.asarray(system.jumps(jnp.asarray(U)))).max() <= 1e-14 * scale
+    platens = _specimen("rectangle", (4, 0.8), seed=1)
+    solution = solve_static(platens.system, jd.spfc_params(platens.system, platens.share * KN, platens.share * KT,
+                                                           prescribed=platens.unit))
+    assert float(solution.residual) <= 1e-10
+
+
+def test_widen_equals_rebuilding_the_joints():
+    """The system at lambda = 0.5 moved to 0.9 by ``widen`` is the one built at 0.9 (jump
+    operators of order 1 within 1.3e-15)."""
+    (cut,), _ = MATERIAL.strength_specimens("disc", 60, (2,))
+    topology = jd.detect_contacts(cut.packing, contact_tol=MATERIAL.bond_gap)
+    at = {w: jd.geometry.flat_joints(topology, 3, w) for w in (0.5, 0.9)}
+    moved = at[0.5].widened(jd.spfc_system(at[0.5].topology), 0.9)
+    rebuilt = jd.spfc_system(at[0.9].topology)
+    np.testing.assert_allclose(np.asarray(moved.b), np.asarray(rebuilt.b), rtol=0, atol=1e-14)  # measured 1.3e-15
+
+
+def test_strength_gradient_in_width_stiffness_and_strength_matches_central_differences():
+    """UCS of a 60-disk rectangle with joints of 2 elements: the derivative of the exact
+    peak in lambda, k_n and N+ equals central differences (steps 1e-6)."""
+    specimen = _specimen("rectangle", (2, 0.8))
+
+    def ucs(x):
+        return specimen.peak(KN * x[0], KT, TENSILE * x[1], COHESION, TAN_PHI, joint_width=0.8 * x[2])[0]
+
+    f = jax.jit(ucs)
+    x = np.ones(3)
+    g = np.asarray(jax.grad(f)(jnp.asarray(x)))
+    fd = central_difference(f, x, 1e-6)
+    assert abs(fd[2]) > 1e-3 * abs(float(f(x)))  # the width moves the strength
+    np.testing.assert_allclose(g, fd, rtol=1e-5, atol=1e-9 * abs(float(f(x))))
+
+
+def test_an_ensemble_of_joints_equals_its_members():
+    """Ghost-padded joints (m = 3) of two packings under one ``lax.map`` give each member's
+    own strength."""
+    (a, b), _ = MATERIAL.strength_specimens("disc", 60, (0, 1))
+    ensemble = StrengthEnsemble([a, b], "brazilian", MATERIAL.bond_gap, steps=120, joint=(3, 0.6))
+    law = (KN, KT, TENSILE, COHESION, TAN_PHI)
+    together = np.asarray(ensemble(*law))
+    alone = [float(_specimen("disc", (3, 0.6), seed).peak(*law)[0]) for seed in (0, 1)]
+    np.testing.assert_allclose(together, alone, rtol=1e-9)
+
+
+@pytest.mark.parametrize("kind", ["rectangle", "disc"])
+def test_incremental_hard_law_on_joints_reaches_the_exact_peak(kind, monkeypatch):
+    """Every element breaks on its own in the incremental solver too: the hard law (the
+    paper's secant iteration) on joints of 2 elements (lambda = 0.8), on a path resolved to
+    0.5 % of the peak strain, against the exact search. Measured: -0.07 % (rectangle),
+    -0.23 % (disc), the path's resolution."""
+    import calibration.virtual_lab as lab
+    from calibration.virtual_lab import brazilian_test, uniaxial_test
+
+    monkeypatch.setattr(lab, "PAST_PEAK", bp.PAST_PEAK)
+    (s,), _ = MATERIAL.strength_specimens(kind, 60, (0,))
+    law = (KN, KT, TENSILE, COHESION, TAN_PHI)
+    make = uniaxial_test if kind == "rectangle" else brazilian_test
+    test = make(s, width=0.0, bond_gap=MATERIAL.bond_gap, resolution=0.005, window=(0.5, 2.0),
+                joint=(2, 0.8)).locate(*law)
+    result = test(*law)
+    assert test.bracketed(result)
+    hard = float(test.strength(result))
+    exact = float(_specimen(kind, (2, 0.8)).peak(*law)[0])
+    assert -0.01 <= hard / exact - 1.0 <= 0.002
+
+
+JOINT_SCENE = """
+title = "Bonded lattice with flat joints, sheared and pulled apart"
+[packing]
+lattice = {nx = 8, ny = 6, radius = 0.005}
+[springs]
+kn = 2.0e8
+kt = 5.0e7
+ELEMENTS
+[[disks]]
+near = "bottom"
+ux = 0.0
+uy = 0.0
+phi = 0.0
+[[disks]]
+near = "top"
+ux = 6.0e-5
+uy = 2.0e-5
+phi = 0.0
+[law]
+tensile = 1.0e3
+cohesion = 2.0e3
+tan_phi = 0.5
+[increments]
+steps = 40
+stop_after_drop = 0.5
+"""
+
+
+def test_scene_keys_give_joints_in_the_incremental_run_and_its_outputs(tmp_path):
+    """``[springs] elements, radius_multiplier``: ``elements = 1`` is the plain scene to the
+    bit (incremental hard law); 3 elements give three springs per bond, each with a third
+    of the stiffness and strengths, a run whose VTK has one line per joint with its moment
+    ``M`` and bonded share (partly cracked joints between 0 and 1), and a crack map."""
+    import meshio
+
+    from jaxdem.runner import run_scene
+    from jaxdem.scene import load_scene
+
+    paths = {}
+    for name, keys in (("plain", ""), ("one", "elements = 1\nradius_multiplier = 0.8"),
+                       ("three", "elements = 3\nradius_multiplier = 0.8")):
+        paths[name] = tmp_path / f"{name}.toml"
+        paths[name].write_text(JOINT_SCENE.replace("ELEMENTS", keys))
+    plain, one, three = (load_scene(paths[k]) for k in ("plain", "one", "three"))
+    assert one.joints is None and three.joints.elements == 3
+    assert three.topology.n_contacts == 3 * plain.topology.n_contacts
+    np.testing.assert_allclose(three.law.tensile, np.asarray(plain.law.tensile)[three.joints.bond] / 3, rtol=1e-15)
+    runs = {k: s.run(s.path()) for k, s in (("plain", plain), ("one", one), ("three", three))}
+    np.testing.assert_array_equal(np.asarray(runs["one"].U), np.asarray(runs["plain"].U))
+    bonded = np.array([three.joints.intact_fraction(i >= 0.5) for i in np.asarray(runs["three"].intact)])
+    assert ((bonded > 0) & (bonded < 1)).any()  # joints crack element by element
+    run_scene(paths["three"], tmp_path / "out", progress=False)
+    mesh = meshio.read(sorted((tmp_path / "out").glob("*.vtu"))[-1])
+    line = [b.type for b in mesh.cells].index("line")
+    np.testing.assert_allclose(np.sort(mesh.cell_data["intact"][line]),
+                               np.sort(bonded[-1][np.asarray(plain.topology.mask) & (plain.topology.j < 48)]))
+    assert len(mesh.cell_data["M"][line]) == plain.topology.n_active and (tmp_path / "out" / "cracks.png").exists()
