@@ -266,3 +266,43 @@ def test_scene_keys_give_joints_in_the_incremental_run_and_its_outputs(tmp_path)
     np.testing.assert_allclose(np.sort(mesh.cell_data["intact"][line]),
                                np.sort(bonded[-1][np.asarray(plain.topology.mask) & (plain.topology.j < 48)]))
     assert len(mesh.cell_data["M"][line]) == plain.topology.n_active and (tmp_path / "out" / "cracks.png").exists()
+
+
+def test_envelope_fits_recover_their_criteria_and_name_bad_input():
+    """Peaks made by a Mohr-Coulomb line (phi = 50 degrees, c = 30 MPa) and by Hoek-Brown
+    (m_i = 28, sigma_c = 200 MPa) give back their parameters to round-off; one confinement,
+    a slope below 1 or NaN are named errors."""
+    from calibration.envelope import hoek_brown, mohr_coulomb
+
+    s3 = np.array([0.0, 5e6, 1e7, 2e7])
+    phi, c = np.radians(50.0), 3e7
+    q, sigma_c = (1 + np.sin(phi)) / (1 - np.sin(phi)), 2 * c * np.cos(phi) / (1 - np.sin(phi))
+    np.testing.assert_allclose(mohr_coulomb(s3, sigma_c + q * s3), [50.0, c, sigma_c], rtol=1e-10)
+    hb = s3 + 2e8 * np.sqrt(28.0 * s3 / 2e8 + 1.0)
+    np.testing.assert_allclose(hoek_brown(s3, hb), [28.0, 2e8], rtol=1e-10)
+    for bad in ((s3[:1], hb[:1]), (s3, 1e8 + 0.5 * s3), (s3, np.full(4, np.nan))):
+        with pytest.raises(jd.errors.InvalidParameterError):
+            mohr_coulomb(*bad)
+
+
+def test_biaxial_envelope_of_the_material_rises_with_confinement():
+    """Biaxial tests of the hard law on a 60-disk rectangle at 0, 4 and 8 MN/m: the peak
+    rises with the confinement, and the material's friction angle and m_i come out
+    (measured 20.8 degrees and 2.4 for contact bonds: far below granite's ~50 degrees and
+    m_i ~ 28, the bond model's limit of issue 14)."""
+    from calibration.envelope import envelope
+
+    specimens, _ = MATERIAL.strength_specimens("rectangle", 60, seeds=(0,))
+    found = envelope(specimens, [0.0, 4e6, 8e6], (KN, KT, 1.9862e5, 4.5384e5, TAN_PHI), MATERIAL.bond_gap)
+    peaks = found.sigma_1[:, 0]
+    assert peaks[0] < peaks[1] < peaks[2]
+    assert 10.0 < found.phi < 35.0 and 1.0 < found.m_i < 6.0
+
+
+def test_stiffness_per_unit_width_scales_with_the_joint_and_is_differentiable():
+    """``per_unit_width``: an element of a joint across ``2 lambda r`` holds ``k 2 lambda r /
+    m``; its derivative in ``lambda`` is ``k 2 r / m`` (exact, traced)."""
+    joints, _, _ = _pair(4, 0.7)
+    np.testing.assert_allclose(np.asarray(joints.per_unit_width(1e11)), 1e11 * 2 * 0.7 * 0.8 / 4, rtol=1e-15)
+    slope = jax.grad(lambda w: jnp.sum(joints.per_unit_width(1e11, w)))(0.7)
+    np.testing.assert_allclose(float(slope), 1e11 * 2 * 0.8, rtol=1e-15)

@@ -49,6 +49,7 @@ class FlatJoints:
       ``lambda`` (0 for wall contacts).
     - `share`: ``(n_elements,)`` its share of its joint's stiffness and strength (``1 / m``;
       1 for wall contacts).
+    - `radius`: ``(n_elements,)`` ``r = min(r_i, r_j)`` of its joint (0 for wall contacts).
     - `elements`: ``m``; `width`: ``lambda``.
     """
 
@@ -56,6 +57,7 @@ class FlatJoints:
     bond: np.ndarray
     lever: np.ndarray
     share: np.ndarray
+    radius: np.ndarray
     elements: int
     width: float
 
@@ -65,6 +67,15 @@ class FlatJoints:
         xp = jnp if isinstance(value, jnp.ndarray) or hasattr(value, "aval") else np
         value = xp.asarray(value)
         return (value[self.bond] if value.ndim else value) * self.share
+
+    def per_unit_width(self, value, width=None):
+        """Element values from a quantity per unit width of the joint (a stiffness per
+        unit length, as the flat joint's ``k_n`` per unit area in PFC): ``value 2 lambda r
+        / m``, so that wider joints are stiffer; ``width`` (``lambda``, default
+        :attr:`width`) may be traced (differentiable). Wall contacts keep ``value``."""
+        width = self.width if width is None else width
+        wall = self.radius == 0.0
+        return jnp.where(wall, 1.0, 2.0 * width * self.radius) * self.share * jnp.asarray(value)
 
     @property
     def n_joints(self) -> int:
@@ -132,4 +143,4 @@ def flat_joints(topology: ContactTopology, elements: int = 1, width: float = 1.0
         point=topology.point[bond] + (width * lever)[:, None] * tangent, branch=topology.branch[bond],
         shift=topology.shift[bond], gap=topology.gap[bond], mask=topology.mask[bond])
     share = np.where(disk[bond], 1.0 / m, 1.0)
-    return FlatJoints(expanded, bond, lever, share, m, float(width))
+    return FlatJoints(expanded, bond, lever, share, r, m, float(width))
