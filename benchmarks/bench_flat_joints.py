@@ -108,8 +108,9 @@ def plot(rows, path):
         a.plot(m, [r["ratio"] for r in sel], "o-", label=f"lambda = {width:g}")
         b.plot(m, [r["run_s"] for r in sel], "o-", label=f"lambda = {width:g}")
     a.axhline(22.2, color="0.5", ls="--", label="Lac du Bonnet granite")
-    a.set(xlabel="elements per joint m", ylabel="UCS / BTS (8-packing means)", yscale="log")
-    b.set(xlabel="elements per joint m", ylabel="UCS + BTS + Jacobian, 8 + 8 packings (s)")
+    k, n = rows[0]["packings"], rows[0]["disks"]
+    a.set(xlabel="elements per joint m", ylabel=f"UCS / BTS ({k}-packing means, {n} disks)", yscale="log")
+    b.set(xlabel="elements per joint m", ylabel=f"UCS + BTS + Jacobian, {k} + {k} packings (s)")
     a.legend(fontsize=8)
     b.legend(fontsize=8)
     fig.tight_layout()
