@@ -78,19 +78,20 @@ def _pairs(sigma_3, sigma_1):
 
 
 def envelope(specimens, confinements, law, bond_gap: float, joint=(1, 0.0), resolution: float = 0.01,
-             window=(0.5, 2.0)) -> Envelope:
+             window=(0.5, 2.0), upto: float = 30.0) -> Envelope:
     """The :class:`Envelope` of ``specimens`` (UCS rectangles, one material) under the
     bond ``law`` ``(k_n, k_t, N+, c, tan_phi)`` (per bond) at ``confinements`` (stresses
     times thickness, 0 for the UCS), bonds of ``joint = (elements, radius multiplier)``.
-    Every test is located first (:meth:`~calibration.virtual_lab.PlatenTest.locate`);
-    a peak outside its fine window is named."""
+    Every test is located first within ``upto`` failure strains
+    (:meth:`~calibration.virtual_lab.PlatenTest.locate`; a specimen that still hardens
+    there is named), and a peak outside its fine window is named."""
     confinements = np.asarray(confinements, dtype=np.float64)
     peaks = np.zeros((confinements.size, len(specimens)))
     for a, sigma_3 in enumerate(confinements):
         make = partial(biaxial_test, confinement=float(sigma_3), width=0.0, bond_gap=bond_gap, joint=joint,
                        resolution=resolution, window=window)
         for b, specimen in enumerate(specimens):
-            test = make(specimen).locate(*law, upto=30.0)
+            test = make(specimen).locate(*law, upto=upto)
             result = test(*law)
             if not test.bracketed(result):
                 raise InvalidParameterError(f"specimen {b} at confinement {sigma_3:g}: the peak left the fine window")
