@@ -217,8 +217,7 @@ class StrengthEnsemble:
         """``(strengths, info)`` of every member, one call (``joint_width``: the bonds'
         radius multiplier, default the ensemble's own)."""
         return self._run(self.stacked, kn, kt, tensile, cohesion, tan_phi,
-                         tan_phi if tan_phi_r is None else tan_phi_r,
-                         self.stacked.joint_width if joint_width is None else joint_width)
+                         tan_phi if tan_phi_r is None else tan_phi_r, joint_width)
 
     def __call__(self, *law, **joint):
         return self.run(*law, **joint)[0]

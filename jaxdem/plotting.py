@@ -109,7 +109,7 @@ def crack_map(scene, intact, path, title=None, U=None) -> Path:
         fig, ax = _spfc_axes(scene)
         _disks(ax, scene.packing)
         if scene.joints is not None:  # bonds with width: a joint's colour is its broken share
-            first = np.unique(scene.joints.bond, return_index=True)[1]
+            first = scene.joints.first
             lost = 1.0 - scene.joints.intact_fraction(np.asarray(intact) >= 0.5)
             part = keep[first] & (lost > 1e-9) & (lost < 1.0 - 1e-9)
             whole = keep[first] & (lost >= 1.0 - 1e-9)

@@ -45,7 +45,7 @@ def spfc_grid(topology, displacement, force=None, intact=None, joints=None):
     bonded = np.ones(topology.n_contacts) if intact is None else np.asarray(intact, dtype=np.float64)
     moment = None
     if joints is not None:
-        first = np.unique(joints.bond, return_index=True)[1]  # one element slot per joint
+        first = joints.first
         F, moment, bonded = joints.per_joint(F), joints.moment(F), joints.intact_fraction(bonded)
         i, j, mask = (np.asarray(a)[first] for a in (topology.i, topology.j, topology.mask))
     else:

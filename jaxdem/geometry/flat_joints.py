@@ -82,6 +82,11 @@ class FlatJoints:
         """Slots of the bond topology the elements came from."""
         return int(self.bond.max()) + 1 if self.bond.size else 0
 
+    @property
+    def first(self) -> np.ndarray:
+        """``(n_joints,)`` the first element slot of every joint (its ``i``, ``j``, mask)."""
+        return np.unique(self.bond, return_index=True)[1]
+
     def per_joint(self, values) -> np.ndarray:
         """``(n_joints, ...)`` sums over each joint's elements of a per-element array."""
         values = np.asarray(values, dtype=np.float64)

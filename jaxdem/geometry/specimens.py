@@ -46,6 +46,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InvalidGeometryError
+from .contacts import detect_contacts
 from .packing import Packing
 from .random_packing import random_periodic_cell, remove_floating, remove_mechanisms
 
@@ -216,8 +217,6 @@ def elastic_skin(packing: Packing, cell, bond_gap: float) -> np.ndarray:
     mirrors it: the glued disks are rigid, the bonds that leave them are elastic over
     their whole length, so the elastic body starts ``E[h] / 2`` below the glued layer's
     top. The means run over the periodic packing's bonds (gaps up to ``bond_gap``)."""
-    from .contacts import detect_contacts
-
     bonds = detect_contacts(packing, cell=cell, contact_tol=bond_gap)
     return 0.5 * np.abs(bonds.branch[bonds.mask]).mean(axis=0)
 
