@@ -306,3 +306,13 @@ def test_stiffness_per_unit_width_scales_with_the_joint_and_is_differentiable():
     np.testing.assert_allclose(np.asarray(joints.per_unit_width(1e11)), 1e11 * 2 * 0.7 * 0.8 / 4, rtol=1e-15)
     slope = jax.grad(lambda w: jnp.sum(joints.per_unit_width(1e11, w)))(0.7)
     np.testing.assert_allclose(float(slope), 1e11 * 2 * 0.8, rtol=1e-15)
+
+
+@pytest.mark.parametrize("elements, width, message", [(0, 1.0, "whole number of elements"),
+                                                      (2.5, 1.0, "whole number of elements"),
+                                                      (2, -0.1, "radius multiplier"),
+                                                      (2, float("nan"), "radius multiplier")])
+def test_bad_joints_are_named_errors(elements, width, message):
+    joints, _, _ = _pair(1, 0.0)
+    with pytest.raises(jd.errors.InvalidParameterError, match=message):
+        jd.geometry.flat_joints(joints.topology, elements, width)

@@ -36,6 +36,7 @@ import equinox as eqx
 import jax.numpy as jnp
 import numpy as np
 
+from ..errors import InvalidParameterError
 from .contacts import ContactTopology
 
 
@@ -129,9 +130,9 @@ def flat_joints(topology: ContactTopology, elements: int = 1, width: float = 1.0
     across ``2 width r`` (module docstring). ``elements = 1`` returns the same contacts
     (one element at the contact point, share 1)."""
     if int(elements) != elements or elements < 1:
-        raise ValueError(f"a joint needs a whole number of elements >= 1, got {elements}")
+        raise InvalidParameterError(f"a joint needs a whole number of elements >= 1, got {elements}")
     if not np.isfinite(width) or width < 0:
-        raise ValueError(f"the joint's radius multiplier must be finite and >= 0, got {width}")
+        raise InvalidParameterError(f"the joint's radius multiplier must be finite and >= 0, got {width}")
     m = int(elements)
     disk = topology.j < topology.n_disks
     copies = np.where(disk, m, 1)
