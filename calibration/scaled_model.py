@@ -52,8 +52,8 @@ def _readings(u_points, load):
     return jnp.stack([u_points[0, 1], u_points[1, 1], u_points[3, 0] - u_points[2, 0], load])
 
 
-def fhem_gauges(tunnel: Tunnel, E: float, nu: float, cells_per_radius: int = 6) -> np.ndarray:
-    """The gauge readings ``(steps, 4)`` of the FHEM model (VEM cells of side
+def fhem_gauges(tunnel: Tunnel, E: float, nu: float, cells_per_radius: int = 6, element: str = "trefftz") -> np.ndarray:
+    """The gauge readings ``(steps, 4)`` of the FHEM model (cells of kind ``element``, side
     ``radius / cells_per_radius``, plane stress): the synthetic lab record."""
     from jaxdem.geometry.honeycomb import honeycomb_mesh
     from jaxdem.models.fhem import fhem_params, fhem_system
@@ -66,7 +66,7 @@ def fhem_gauges(tunnel: Tunnel, E: float, nu: float, cells_per_radius: int = 6) 
     fixed = np.zeros((mesh.edge_cell.size, 2), dtype=bool)
     bottom, top = (mesh.external[mesh.face == name] for name in ("bottom", "top"))
     fixed[bottom] = fixed[top] = True
-    system = fhem_system(mesh, "vem", plane="stress", fixed=fixed)
+    system = fhem_system(mesh, element, plane="stress", fixed=fixed)
     xy = np.asarray(system.node_xy)
     hole = mesh.external[mesh.face == "hole0"]
     nearest = hole[np.argmin(np.linalg.norm(xy[hole, None] - tunnel.gauge_points()[None], axis=2), axis=0)]

@@ -9,7 +9,7 @@ import pytest
 from jaxdem.elements import ELEMENTS, hexagon_boundary, polygon_boundary
 from jaxdem.elements.bem_interior import interior_displacement, interior_stress
 from jaxdem.elements.segment_integrals import domain_moments
-from jaxdem.elements.vem_hexagon import _centroid
+from jaxdem.elements import polygon_centroid
 from jaxdem.errors import FloatingBodyError, InvalidGeometryError, InvalidParameterError, RigidBodyModeError
 from jaxdem.geometry.honeycomb import honeycomb_mesh, honeycomb_rectangle
 from jaxdem.models.fhem import fhem_params, fhem_system, traction_loads
@@ -117,7 +117,7 @@ def _column(element, rows, E=2.0, nu=0.25, rho_g=1e-3):
     params = fhem_params(system, E, nu, body_force=[0.0, -rho_g])
     sol = solve_fhem(system, params)
     stress = np.asarray(cell_stress(system, params, sol.displacement))
-    centroid = np.array([_centroid(c) * mesh.a + x for c, x in zip(mesh.cells, mesh.centres)])
+    centroid = np.array([polygon_centroid(c) * mesh.a + x for c, x in zip(mesh.cells, mesh.centres)])
     exact = -rho_g * (mesh.height - centroid[:, 1])
     M = E * (1 - nu) / ((1 + nu) * (1 - 2 * nu))
     top = np.asarray(sol.displacement)[side["top"], 1].mean() / (-rho_g * mesh.height**2 / (2 * M)) - 1.0

@@ -91,6 +91,14 @@ def polygon_boundary(vertices, n: int = 1) -> PolygonBoundary:
     return PolygonBoundary(int(n), vertices, nodes, tangents, normals, lengths, area, moments)
 
 
+def polygon_centroid(vertices) -> np.ndarray:
+    """Centroid ``(2,)`` of the counter-clockwise polygon ``vertices`` ``(k, 2)``."""
+    v = np.asarray(vertices, dtype=np.float64)
+    w = np.roll(v, -1, axis=0)
+    cross = v[:, 0] * w[:, 1] - w[:, 0] * v[:, 1]
+    return np.sum((v + w) * cross[:, None], axis=0) / (3.0 * np.sum(cross))
+
+
 def hexagon_vertices(orientation: str = "flat") -> np.ndarray:
     """The six vertices of the unit regular hexagon (side 1, centre at the origin)."""
     start = {"flat": -np.pi / 6.0, "pointy": 0.0}

@@ -12,16 +12,25 @@ so the consistency stiffness ``K_c = |Omega| B^T D B``, with ``eps = B u`` and
 ``D`` Hooke's law, reproduces every uniform stress state exactly: the nodal
 forces are ``L_s sigma n_s``. The stabilisation acts only on the ``12 n - 6``
 DOF patterns that are not linear fields:
-``K_s = tau * tr(K_c) / (12 n) * (I - P)``, with ``P`` the orthogonal projector
+``K_s = tau * tr(K_c) / 3 * (I - P)``, with ``P`` the orthogonal projector
 onto the six linear fields (two translations, the rotation, three strains)
-sampled at the nodes. Therefore:
+sampled at the nodes. ``tr(K_c) / 3`` is the mean stiffness of the three strain
+modes that ``K_c`` carries, so with ``tau = 1`` every higher mode is as stiff as
+the mean constant-strain mode: the scale follows the consistency stiffness (the
+trace recipe) and ``tau`` is a dimensionless ratio. Therefore:
 
 - ``K = K_c + K_s`` is symmetric and positive semi-definite;
 - its null space is exactly the three rigid-body modes;
 - the nodal forces of any displacement are self-equilibrated in force and moment;
 - the patch test holds to round-off.
 
-``tau`` (default 1) is the usual VEM scaling; it does not affect the patch test.
+``tau`` (default 1) does not affect the patch test, but it sets the answer on
+coarse meshes, because nothing else holds the higher modes: the cantilever of
+``tests/cantilever.py`` at 4 cell rows is off by +74, +17, +2.0 and −2.4 % for
+``tau = 1/16, 1/4, 1, 4`` (8 rows: +21, +5.0, +0.7, −0.6 %). The energy the
+hybrid-Trefftz cell (:mod:`jaxdem.elements.trefftz_polygon`) gives the higher modes of
+a regular hexagon corresponds to ``tau = 1.95, 1.76, 0.75`` at ``nu = 0, 0.25, 0.45``:
+no single number is right for every material. That cell has no such parameter.
 
 A uniform body force ``b`` loads node ``s`` with ``|Omega| w_s b``. The weights
 are the areas of the triangles (centroid, element ``s``) over ``|Omega|``,
@@ -40,7 +49,7 @@ from __future__ import annotations
 import jax.numpy as jnp
 import numpy as np
 
-from .bem_hexagon import hexagon_boundary
+from .bem_hexagon import hexagon_boundary, polygon_centroid
 from .kelvin import check_elastic_constants, effective_poisson
 
 def _linear_fields(nodes: np.ndarray) -> np.ndarray:
@@ -72,7 +81,7 @@ def vem_parts(boundary) -> dict[str, np.ndarray]:
     D_mu = np.diag([2.0, 2.0, 1.0])
     N = _linear_fields(boundary.nodes - boundary.nodes.mean(axis=0))
     rel = boundary.nodes - boundary.nodes.mean(axis=0)
-    centroid = _centroid(boundary.vertices) - boundary.nodes.mean(axis=0)
+    centroid = polygon_centroid(boundary.vertices) - boundary.nodes.mean(axis=0)
     w0 = 0.5 * boundary.lengths * np.abs(np.sum((boundary.nodes - (centroid + boundary.nodes.mean(axis=0)))
                                                  * boundary.normals, axis=1)) / boundary.area
     C = np.concatenate([np.ones((1, rel.shape[0])), rel.T])  # sum w = 1, sum w x = x_c
@@ -86,12 +95,6 @@ def vem_parts(boundary) -> dict[str, np.ndarray]:
     }
 
 
-def _centroid(v):
-    w = np.roll(v, -1, axis=0)
-    cross = v[:, 0] * w[:, 1] - w[:, 0] * v[:, 1]
-    return np.sum((v + w) * cross[:, None], axis=0) / (3.0 * np.sum(cross))
-
-
 def vem_body_tractions(parts, nu, plane: str = "strain"):
     """``T`` ``(2 s, 2)``: nodal tractions ``a T b`` of a uniform body force ``b`` (module docstring)."""
     return jnp.asarray(parts["body"])
@@ -102,7 +105,7 @@ def vem_stiffness_from_parts(parts, E, nu, a, plane: str = "strain", tau=1.0):
     nu_k = effective_poisson(nu, plane)
     lam = 2.0 * nu_k / (1.0 - 2.0 * nu_k)  # mu = 1
     Kc = lam * parts["Kc_lam"] + parts["Kc_mu"]
-    Ks = tau * jnp.trace(Kc) / Kc.shape[0] * parts["S"]
+    Ks = tau * jnp.trace(Kc) / 3.0 * parts["S"]
     mu = E / (2.0 * (1.0 + nu))
     return (mu / a) * (Kc + Ks) / parts["lengths"][:, None]  # nodal force = L_s * traction
 

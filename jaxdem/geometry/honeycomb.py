@@ -263,10 +263,25 @@ def honeycomb_mesh(outline, a: float, holes=(), origin=(0.0, 0.0), face_names=No
                 centres.append(c)
     if not cells:
         raise InvalidGeometryError("the honeycomb mesh is empty: the domain is smaller than one cell")
-    return _mesh_from_cells(a, cells, centres, sides, names, circles, outline)
+    exact = abs(_area(outline)) - sum(_disk_in_outline_area(outline, c, r) for c, r in circles)
+    return _mesh_from_cells(a, cells, centres, lambda ends, normals: _face_names(ends, sides, names, circles), exact)
 
 
-def _mesh_from_cells(a, cells, centres, sides, names, circles, outline):
+def _face_names(ends, sides, names, circles):
+    """The side or hole name of each external edge ``ends`` ``(e, 2, 2)`` (units of ``a``)."""
+    face = np.full(len(ends), "", dtype=object)
+    for (p0, _, normal), name in zip(sides, names):
+        on = np.all(np.abs((ends - p0) @ normal) < 1e-7, axis=1)
+        face[on & (face == "")] = name
+    for h, (centre, radius) in enumerate(circles):
+        on = np.all(np.abs(np.linalg.norm(ends - centre, axis=-1) - radius) < 1e-7, axis=1)
+        face[on & (face == "")] = f"hole{h}"
+    return face
+
+
+def _mesh_from_cells(a, cells, centres, name_faces, exact_area):
+    """The :class:`PolygonMesh` of ``cells`` (units of ``a``, relative to ``centres``);
+    ``name_faces(ends, normals)`` names the external edges, ``exact_area`` in units of ``a^2``."""
     mids, normals, lengths, owner, first, ends = [], [], [], [], [0], []
     for k, (poly, c) in enumerate(zip(cells, centres)):
         q = np.roll(poly, -1, axis=0)
@@ -288,24 +303,17 @@ def _mesh_from_cells(a, cells, centres, sides, names, circles, outline):
         else:
             keys[key] = e
     external = np.array(sorted(keys.values()), dtype=np.int64)
-    face = np.full(external.size, "", dtype=object)
-    for (p0, _, normal), name in zip(sides, names):
-        on = np.all(np.abs((ends[external] - p0) @ normal) < 1e-7, axis=1)
-        face[on & (face == "")] = name
-    for h, (centre, radius) in enumerate(circles):
-        on = np.all(np.abs(np.linalg.norm(ends[external] - centre, axis=-1) - radius) < 1e-7, axis=1)
-        face[on & (face == "")] = f"hole{h}"
+    face = name_faces(ends[external], normals[external])
     if np.any(face == ""):
         raise InvalidGeometryError("honeycomb: an unmatched edge lies inside the domain (a dropped sliver); "
                                    "lower min_area")
     all_vertices = np.concatenate([p + c for p, c in zip(cells, centres)])
-    exact = abs(_area(outline)) - sum(_disk_in_outline_area(outline, c, r) for c, r in circles)
     extent = all_vertices.max(axis=0) - all_vertices.min(axis=0)
     return PolygonMesh(
         a=float(a), centres=np.array(centres) * a, cells=tuple(cells), edge_cell=np.concatenate(owner),
         edge_mid=mids * a, edge_normal=normals, edge_length=lengths * a, cell_first_edge=np.array(first),
         interfaces=np.array(pairs, dtype=np.int64).reshape(-1, 2), external=external, face=face.astype(str),
-        width=float(extent[0]) * a, height=float(extent[1]) * a, exact_area=float(exact) * a**2,
+        width=float(extent[0]) * a, height=float(extent[1]) * a, exact_area=float(exact_area) * a**2,
     )
 
 
@@ -324,3 +332,32 @@ def honeycomb_rectangle(nx: int, ny: int, a: float = 1.0, holes=()) -> PolygonMe
     w, h = np.sqrt(3.0) * nx * a, 1.5 * ny * a
     outline = np.array([[0.0, 0.0], [w, 0.0], [w, h], [0.0, h]])
     return honeycomb_mesh(outline, a, holes, face_names=("bottom", "right", "top", "left"))
+
+
+def honeycomb_block(nx: int, ny: int, a: float = 1.0) -> PolygonMesh:
+    """``ny`` rows of ``nx`` whole hexagons of side ``a`` (no clipping): a block with jagged
+    sides, every other row sticking out by half a cell at both ends.
+
+    The cell centres are those of the lattice of the module docstring with
+    ``origin = (0, 0)``. External edges are named by their outward normal: the
+    vertical edges ``"left"`` and ``"right"``, the slanted ones ``"bottom"`` and
+    ``"top"``. The block's ends, the vertical edges of the rows that stick out, are
+    ``"left_end"`` and ``"right_end"``.
+    """
+    if nx < 1 or ny < 1 or not a > 0:
+        raise InvalidGeometryError(f"a honeycomb block needs nx, ny >= 1 and a > 0, got {nx}, {ny}, {a}")
+    angles = -np.pi / 6.0 + np.arange(6) * np.pi / 3.0
+    hexagon = np.stack([np.cos(angles), np.sin(angles)], axis=1)
+    centres = [np.array([np.sqrt(3.0) * (i + 0.5 * (j % 2)), 1.5 * j]) for j in range(ny) for i in range(nx)]
+
+    def name_faces(ends, normals):
+        x = ends[:, :, 0].mean(axis=1)
+        vertical = np.abs(normals[:, 0]) > 0.99
+        face = np.where(normals[:, 1] > 0, "top", "bottom").astype(object)
+        face[vertical & (normals[:, 0] < 0)] = "left"
+        face[vertical & (normals[:, 0] > 0)] = "right"
+        face[vertical & (x < x[vertical].min() + _TOL)] = "left_end"
+        face[vertical & (x > x[vertical].max() - _TOL)] = "right_end"
+        return face
+
+    return _mesh_from_cells(a, [hexagon] * len(centres), centres, name_faces, len(centres) * 1.5 * np.sqrt(3.0))

@@ -1,8 +1,9 @@
 """Free hexagon element method (FHEM, paper section 2): elastic cells joined by penalty springs.
 
 Every cell of a :class:`~jaxdem.geometry.honeycomb.PolygonMesh` is an elastic
-element of :mod:`jaxdem.elements` (``"bem"``: the paper's constant-element BEM
-cell, eq. 2-4; ``"vem"``: the virtual element with exact patch test). It has one
+element of :mod:`jaxdem.elements` (``"trefftz"``: the hybrid-Trefftz polygon, the
+default; ``"vem"``: the virtual element; ``"bem"``: the paper's constant-element BEM
+cell, eq. 2-4, and its consistent variants). It has one
 node at the midpoint of each edge, with DOFs ``(u_x, u_y)``; global DOF
 ``2 * edge + k``. A cell's nodal forces are ``f = L a K u`` (eq. 4 times the
 element length). Two cells that share an edge are joined at their two nodes by
@@ -14,7 +15,8 @@ the penalty springs of eq. (6): with the first cell's outward normal ``n`` and
 and the nodal force is ``L p`` (equal and opposite on the second cell).
 
 Equilibrium: ``sum_cells L a K u + springs = f_ext + reactions``. With BEM cells
-the matrix is non-symmetric (KLU); with VEM cells it is symmetric (Cholesky).
+the matrix is non-symmetric (KLU); with Trefftz and VEM cells it is symmetric
+(Cholesky). Cells of one node count are computed together, each distinct shape once.
 The solve runs in units of ``a`` and ``E``, so the answer does not depend on the
 unit system.
 
@@ -34,11 +36,12 @@ Optional loads, absent from the computation when not given:
 from __future__ import annotations
 
 import equinox as eqx
+import jax
 import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Bool, Float, Int
 
-from ..elements import ELEMENTS, polygon_boundary
+from ..elements import ELEMENTS, SYMMETRIC, polygon_boundary
 from ..elements.kelvin import check_elastic_constants, effective_poisson, is_traced
 from ..errors import InvalidParameterError
 from ..geometry.honeycomb import PolygonMesh
@@ -74,9 +77,11 @@ class FHEMParams(eqx.Module):
 class FHEMSystem(eqx.Module):
     """Static topology of an FHEM assembly (build with :func:`fhem_system`)."""
 
-    parts: tuple  # per cell shape: material-free element matrices, "dof_lengths", "nodes", "area"
-    group_dofs: tuple  # per cell shape: (cells, 2 * edges) DOFs
-    group_cells: tuple  # per cell shape: (cells,) cell indices
+    parts: tuple  # per node count: material-free element matrices, "dof_lengths", "nodes", "area", "normals",
+    #               each with a leading axis over the distinct cell shapes of that node count
+    group_dofs: tuple  # per node count: (cells, 2 * nodes) DOFs
+    group_cells: tuple  # per node count: (cells,) cell indices
+    group_shape: tuple  # per node count: (cells,) index of the cell's shape in ``parts``
     spring_dofs: Int[Array, "ni 4"]
     spring_frame: Float[Array, "ni 2 2"]  # rows n, t of the first cell's edge
     spring_length: Float[Array, " ni"]  # units of a
@@ -99,13 +104,14 @@ class FHEMSystem(eqx.Module):
         return int(sum(c.shape[0] for c in self.group_cells))
 
     def cell_blocks(self, params: FHEMParams):
-        """Nodal-force stiffness of every cell shape, in units of ``E`` (``a = 1``)."""
+        """Nodal-force stiffness of every cell, per node count, in units of ``E`` (``a = 1``).
+        Each distinct shape is computed once (vectorised over the shapes of a node count)."""
         stiffness = ELEMENTS[self.element][1]
         kwargs = {"tau": params.tau} if self.element == "vem" else {}
         blocks = []
-        for parts, dofs in zip(self.parts, self.group_dofs):
-            K = stiffness(parts, 1.0, params.nu, 1.0, self.plane, **kwargs)
-            blocks.append(jnp.broadcast_to(parts["dof_lengths"][:, None] * K, (dofs.shape[0],) + K.shape))
+        for parts, shape in zip(self.parts, self.group_shape):
+            K = jax.vmap(lambda p: stiffness(p, 1.0, params.nu, 1.0, self.plane, **kwargs))(parts)
+            blocks.append((parts["dof_lengths"][:, :, None] * K)[shape])
         return blocks
 
     def nodal_loads(self, params: FHEMParams):
@@ -116,13 +122,13 @@ class FHEMSystem(eqx.Module):
             return f
         body = ELEMENTS[self.element][2]
         eigenstress = None if params.eigenstrain is None else self.eigenstress(params) / params.E
-        for parts, dofs, cells in zip(self.parts, self.group_dofs, self.group_cells):
-            lengths = parts["dof_lengths"]  # per DOF, units of a
+        for parts, dofs, cells, shape in zip(self.parts, self.group_dofs, self.group_cells, self.group_shape):
+            lengths = parts["dof_lengths"][shape]  # per DOF, units of a
             if params.body_force is not None:
-                T = body(parts, params.nu, self.plane)
-                f = f.at[dofs].add(jnp.broadcast_to(lengths * (T @ params.body_force) * self.a / params.E, dofs.shape))
+                T = jax.vmap(lambda p: body(p, params.nu, self.plane))(parts)[shape]
+                f = f.at[dofs].add(lengths * (T @ params.body_force) * self.a / params.E)
             if eigenstress is not None:
-                t = jnp.einsum("cik,sk->csi", eigenstress[cells], parts["normals"]).reshape(dofs.shape)
+                t = jnp.einsum("cik,csk->csi", eigenstress[cells], parts["normals"][shape]).reshape(dofs.shape)
                 f = f.at[dofs].add(lengths * t)
         return f
 
@@ -154,10 +160,12 @@ class FHEMSystem(eqx.Module):
         n_cells = int(sum(c.shape[0] for c in self.group_cells))
         out = jnp.zeros((n_cells, 3))
         u = (U / self.a).reshape(-1)
-        for parts, dofs, cells, block in zip(self.parts, self.group_dofs, self.group_cells, self.cell_blocks(params)):
-            f = jnp.einsum("ab,cb->ca", block[0], u[dofs]).reshape(dofs.shape[0], -1, 2)
-            x = parts["nodes"] - parts["nodes"].mean(axis=0)
-            m = jnp.einsum("sa,csb->cab", x, f) / parts["area"]
+        for parts, dofs, cells, shape, block in zip(self.parts, self.group_dofs, self.group_cells, self.group_shape,
+                                                    self.cell_blocks(params)):
+            f = jnp.einsum("cab,cb->ca", block, u[dofs]).reshape(dofs.shape[0], -1, 2)
+            nodes = parts["nodes"][shape]
+            x = nodes - nodes.mean(axis=1, keepdims=True)
+            m = jnp.einsum("csa,csb->cab", x, f) / parts["area"][shape][:, None, None]
             sigma = 0.5 * (m + jnp.swapaxes(m, 1, 2)) * params.E
             out = out.at[cells].set(jnp.stack([sigma[:, 0, 0], sigma[:, 1, 1], sigma[:, 0, 1]], axis=1))
         if params.eigenstrain is not None:
@@ -194,41 +202,46 @@ def _node_positions(mesh: PolygonMesh, cell: int, n: int) -> np.ndarray:
     return (v[:, None] + frac[None, :, None] * (w - v)[:, None]).reshape(-1, 2)
 
 
-def fhem_system(mesh: PolygonMesh, element: str = "bem", plane: str = "strain", fixed=None, n: int = 1,
+def fhem_system(mesh: PolygonMesh, element: str = "trefftz", plane: str = "strain", fixed=None, n: int = 1,
                 dtype: str = "float64") -> FHEMSystem:
     """Build the FHEM system of ``mesh`` with cells of kind ``element``.
 
     **Arguments:**
 
     - `mesh`: from :func:`jaxdem.geometry.honeycomb.honeycomb_rectangle`.
-    - `element`: ``"bem"`` or ``"vem"`` (:data:`jaxdem.elements.ELEMENTS`).
+    - `element`: a key of :data:`jaxdem.elements.ELEMENTS`: ``"trefftz"`` (default), ``"vem"``,
+      ``"bem"``, ``"bem_equilibrated"``, ``"bem_projected"``.
     - `plane`: ``"strain"`` or ``"stress"``.
     - `fixed`: ``(n_nodes, 2)`` mask of prescribed nodal DOFs (default none).
     - `n`: boundary elements per cell edge; node ``n * edge + k`` is the ``k``-th
       along the edge, counter-clockwise in its cell (:func:`edge_nodes`).
-    - `dtype`: ``"float64"`` or ``"float32"`` (VEM only: the non-symmetric KLU
-      solve of BEM cells is float64).
+    - `dtype`: ``"float64"`` or ``"float32"`` (symmetric cells only, ``"trefftz"`` and
+      ``"vem"``: the non-symmetric KLU solve of BEM cells is float64).
     """
     if dtype not in MAX_ALPHA:
         raise ValueError(f"dtype must be one of {sorted(MAX_ALPHA)}, got {dtype!r}")
-    if dtype == "float32" and element == "bem":
-        raise ValueError("BEM cells need float64 (their non-symmetric solve has no float32 backend)")
     if element not in ELEMENTS:
         raise ValueError(f"unknown element {element!r}; use one of {sorted(ELEMENTS)}")
+    if dtype == "float32" and element not in SYMMETRIC:
+        raise ValueError(f"{element!r} cells need float64 (their non-symmetric solve has no float32 backend)")
     n_nodes = mesh.edge_cell.size * n
-    keys = [tuple(np.round(c, 9).ravel()) for c in mesh.cells]
-    shapes = {}
-    for cell, key in enumerate(keys):
-        shapes.setdefault(key, []).append(cell)
-    parts, group_dofs = [], []
-    for cells in shapes.values():
-        boundary = polygon_boundary(mesh.cells[cells[0]], n)
-        part = dict(ELEMENTS[element][0](boundary), dof_lengths=np.repeat(boundary.lengths, 2),
-                    nodes=boundary.nodes, area=np.asarray(boundary.area), normals=boundary.normals)
-        parts.append({k: jnp.asarray(v, dtype=dtype) for k, v in part.items()})
+    shapes = {}  # distinct cell shapes, by edge count
+    for cell, c in enumerate(mesh.cells):
+        shapes.setdefault(len(c), {}).setdefault(tuple(np.round(c, 9).ravel()), []).append(cell)
+    parts, group_dofs, group_cells, group_shape = [], [], [], []
+    for by_shape in shapes.values():
+        cells = [c for members in by_shape.values() for c in members]
+        group_shape.append(np.repeat(np.arange(len(by_shape)), [len(m) for m in by_shape.values()]))
+        shape_parts = []
+        for members in by_shape.values():
+            boundary = polygon_boundary(mesh.cells[members[0]], n)
+            shape_parts.append(dict(ELEMENTS[element][0](boundary), dof_lengths=np.repeat(boundary.lengths, 2),
+                                    nodes=boundary.nodes, area=np.asarray(boundary.area), normals=boundary.normals))
+        parts.append({k: jnp.asarray(np.stack([p[k] for p in shape_parts]), dtype=dtype) for k in shape_parts[0]})
         edges = np.stack([np.arange(mesh.cell_first_edge[c], mesh.cell_first_edge[c + 1]) for c in cells])
         nodes = edge_nodes(edges.ravel(), n).reshape(len(cells), -1)
         group_dofs.append(np.stack([2 * nodes, 2 * nodes + 1], axis=-1).reshape(len(cells), -1))
+        group_cells.append(np.asarray(cells))
     # the k-th node of an edge faces the (n - 1 - k)-th node of the same edge seen from the other cell
     a_ = edge_nodes(mesh.interfaces[:, 0], n)
     b_ = edge_nodes(mesh.interfaces[:, 1], n).reshape(-1, n)[:, ::-1].ravel()
@@ -240,7 +253,8 @@ def fhem_system(mesh: PolygonMesh, element: str = "bem", plane: str = "strain", 
     fixed = np.zeros((n_nodes, 2), dtype=bool) if fixed is None else np.asarray(fixed, dtype=bool)
     return FHEMSystem(
         parts=tuple(parts), group_dofs=tuple(jnp.asarray(d, dtype=jnp.int32) for d in group_dofs),
-        group_cells=tuple(jnp.asarray(c, dtype=jnp.int32) for c in shapes.values()),
+        group_cells=tuple(jnp.asarray(c, dtype=jnp.int32) for c in group_cells),
+        group_shape=tuple(jnp.asarray(c, dtype=jnp.int32) for c in group_shape),
         spring_dofs=jnp.asarray(spring_dofs, dtype=jnp.int32), spring_frame=jnp.asarray(frame, dtype=dtype),
         spring_length=jnp.asarray(node_length[a_], dtype=dtype), node_length=jnp.asarray(node_length, dtype=dtype),
         node_xy=jnp.asarray(node_xy, dtype=dtype),

@@ -6,7 +6,8 @@ length of unit thickness)::
     model = "fhem"
     [mesh]         rectangle = {nx, ny} | outline = [[x, y], ...] (convex, counter-clockwise)
                    a (hexagon side), holes = [[cx, cy, r], ...], face_names = [...]
-    [material]     E, nu, plane = "strain" | "stress", element = "bem" | "vem",
+    [material]     E, nu, plane = "strain" | "stress",
+                   element = "trefftz" (default) | "vem" | "bem" | "bem_equilibrated" | "bem_projected",
                    per_edge (boundary elements per edge), alpha (penalty k_n a / E),
                    kt_ratio, tau (VEM stabilisation), dtype = "float64" | "float32"
     [gravity]      density, g = [gx, gy]        (body force rho g per volume, eq. 4's V)
@@ -32,6 +33,7 @@ from pathlib import Path
 import numpy as np
 
 from ..contact.bond import BondParams
+from ..elements import ELEMENTS
 from ..errors import InvalidGeometryError, InvalidParameterError, SceneError
 from ..geometry.honeycomb import PolygonMesh, honeycomb_mesh, honeycomb_rectangle
 from ..models.fhem import FHEMParams, FHEMSystem, edge_nodes, fhem_params, fhem_system, traction_loads
@@ -83,7 +85,7 @@ class FHEMScene:
         mat = data["material"]
         check_keys(mat, _KEYS["material"], "[material]")
         w = "[material]"
-        element = choice(mat, "element", w, ("bem", "vem"), "bem")
+        element = choice(mat, "element", w, tuple(ELEMENTS), "trefftz")
         dtype = choice(mat, "dtype", w, ("float64", "float32"), "float64")
         per_edge = integer(mat, "per_edge", w, 1)
 

@@ -13,6 +13,7 @@ import equinox as eqx
 import jax.numpy as jnp
 from jaxtyping import Array, Float
 
+from ..elements import SYMMETRIC
 from .static import RESIDUAL_TOL, checked_run, constrained_solve
 
 
@@ -35,7 +36,7 @@ def solve_fhem_static(system, params, method: str = "auto") -> FHEMSolution:
     load = system.nodal_loads(params)
     u_presc = jnp.where(system.free, 0.0, (params.prescribed / system.a).reshape(-1))
     u, coupling = constrained_solve(system.pattern, values, load, system.free, u_presc, method,
-                                    symmetric=system.element == "vem")
+                                    symmetric=system.element in SYMMETRIC)
     imbalance = system.pattern.matvec(values, u) - load
     free = system.free
     # normwise backward error: the residual against the size of the terms it balances
