@@ -1,5 +1,6 @@
 """FHEM assemblies: honeycomb meshes, penalty-joined cells, exact answers for the block."""
 
+import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -120,13 +121,17 @@ def test_cantilever_against_a_fine_fem_continuum():
 
     reference = cantilever_tip(LENGTH, HEIGHT, E, NU, TRACTION)  # P2, 37 570 DOF; converged to 1e-4
 
-    def error(rows, element):
+    def error(rows, element, tau=1.0):
         system, params, tip = fhem_cantilever(rows, element)
+        params = eqx.tree_at(lambda p: p.tau, params, jnp.asarray(tau))
         return tip(solve_fhem_jit(system, params).displacement) / reference - 1.0
 
     vem = [error(rows, "vem") for rows in (4, 8)]
-    # measured: +16.7 %, +4.9 % (+1.4 % at 16 rows): too soft, converging like h^1.8
-    assert vem[0] == pytest.approx(0.167, abs=5e-3) and vem[1] == pytest.approx(0.049, abs=3e-3)
+    # measured: +2.1 %, +0.7 % at the default tau = 1 (the higher modes as stiff as the mean strain mode)
+    assert vem[0] == pytest.approx(0.021, abs=2e-3) and vem[1] == pytest.approx(0.0070, abs=1e-3)
+    soft = [error(rows, "vem", 0.25) for rows in (4, 8)]
+    # measured at tau = 1/4 (about the former default): +17.2 %, +5.1 %: like h^1.8
+    assert soft[0] == pytest.approx(0.172, abs=5e-3) and soft[1] == pytest.approx(0.051, abs=3e-3)
     bem = [error(rows, "bem") for rows in (4, 8)]
     # the paper's cell resists rigid rotation (a net moment 1.46 mu a^2 theta per cell), so the
     # beam is ~20 times too stiff and refinement does not help: measured -96.0 %, -95.6 %

@@ -55,6 +55,7 @@ a = 0.01
 E = 1.0e9
 nu = 0.25
 element = "vem"
+tau = 0.25
 [[faces]]
 name = "left"
 ux = 0.0
@@ -195,7 +196,7 @@ def test_fhem_law_scene_is_run_fhem_and_its_series_carries_damage(tmp_path):
     presc = np.zeros((system.n_nodes, 2))
     presc[face["right"], 0] = 4e-5
     np.testing.assert_array_equal(np.asarray(scene.system.free), np.asarray(system.free))
-    params = fhem_params(system, 1e9, 0.25)
+    params = fhem_params(system, 1e9, 0.25, tau=0.25)
     kn = 1e6 * 1e9 / 0.01  # alpha E / a
     law = jd.contact.bond_params(system.spring_dofs.shape[0], kn=kn, kt=kn, tensile=3e5, cohesion=1e6,
                                  tan_phi=0.5, width=0.05, shear_breaks=False)

@@ -1,5 +1,5 @@
 """Regenerate ``tunnel_gauges.csv``: the gauge record of the scaled tunnel model
-(``calibration.scaled_model``) computed by the FHEM (VEM cells, 16 per opening radius,
+(``calibration.scaled_model``) computed by the FHEM (hybrid-Trefftz cells, 16 per opening radius,
 plane stress) from the granite's E and nu in ``lab.toml``. Run from the repository root:
 ``python calibration/examples/granite/make_lab.py``."""
 
