@@ -3,7 +3,8 @@
 Cantilever ``16 sqrt(3) x 6`` (clamped at ``x = 0``, uniform end shear), mean tip
 deflection. Compared in the same run:
 
-- FHEM with VEM and with BEM (the paper's) cells, 4 to 32 rows of cells through
+- FHEM with every cell of :data:`jaxdem.elements.ELEMENTS` (hybrid-Trefftz, VEM at the
+  default ``tau``, the paper's BEM cell and its consistent variants), 4 to 32 rows of cells through
   the depth: compile time and median run time of the jitted solve;
 - P2 finite elements (scikit-fem) on refined meshes, the continuum reference;
   the finest one (``--ref-refine``) defines the error of all the others.
@@ -24,6 +25,7 @@ import jax
 import numpy as np
 
 import jaxdem  # noqa: F401  (float64)
+from jaxdem.elements import ELEMENTS
 from jaxdem.solve.cholesky import clear_cache
 from jaxdem.solve.fhem_static import solve_fhem_static
 
@@ -69,7 +71,7 @@ def main():
     args = parser.parse_args()
     reference = cantilever_tip(LENGTH, HEIGHT, E, NU, TRACTION, refine=args.ref_refine)
     rows = [fem_run(r, args.repeat) for r in args.fem_refine]
-    rows += [fhem_run(r, el, args.repeat) for el in ("vem", "bem") for r in args.rows]
+    rows += [fhem_run(r, el, args.repeat) for el in ELEMENTS for r in args.rows]
     print(f"reference tip deflection (P2, refine {args.ref_refine}): {reference:.6f}")
     print(f"{'method':>9} {'size':>6} {'dof':>7} {'compile s':>10} {'run s':>9} {'error':>10}")
     for row in rows:
@@ -80,7 +82,7 @@ def main():
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / "fhem_error_time.json").write_text(json.dumps(
         {"benchmark": "fhem_cantilever_error_vs_time", "reference_tip": reference, "rows": rows}, indent=2))
-    curves = {m: [(r["run_s"], r["error"]) for r in rows if r["method"] == m] for m in ("fem-p2", "fhem-vem", "fhem-bem")}
+    curves = {m: [(r["run_s"], r["error"]) for r in rows if r["method"] == m] for m in ["fem-p2"] + [f"fhem-{e}" for e in ELEMENTS]}
     loglog_curves(curves, args.out / "fhem_error_time.png", "run time [s] (median, compile excluded)",
                   "relative error of the tip deflection", "Cantilever: error against run time")
     print(f"wrote {args.out / 'fhem_error_time.json'} and fhem_error_time.png")

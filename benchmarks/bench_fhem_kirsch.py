@@ -1,6 +1,6 @@
 """Benchmark: FHEM error against run time on the Kirsch plate (quarter plate, hole radius R).
 
-For 2 to 16 cells per radius, VEM and BEM (the paper's) cells: compile time, median
+For 2 to 16 cells per radius, every cell of :data:`jaxdem.elements.ELEMENTS`: compile time, median
 cold run time of the jitted solve, and the rms error of ``sigma_xx`` on the
 ligament interfaces beyond ``2 R`` against the P2 continuum of the same plate
 (``tests/kirsch.py``, refined until converged). P2 FEM run times (mesh, assembly,
@@ -23,6 +23,7 @@ import jax
 import numpy as np
 
 import jaxdem  # noqa: F401  (float64)
+from jaxdem.elements import ELEMENTS
 from jaxdem.solve.cholesky import clear_cache
 from jaxdem.solve.fhem_static import solve_fhem_static
 
@@ -59,7 +60,7 @@ def main():
     parser.add_argument("--repeat", type=int, default=3)
     parser.add_argument("--out", type=Path, default=HERE / "results")
     args = parser.parse_args()
-    rows = [fhem_run(m, el, args.repeat, args.ref_refine) for el in ("vem", "bem") for m in args.per_radius]
+    rows = [fhem_run(m, el, args.repeat, args.ref_refine) for el in ELEMENTS for m in args.per_radius]
     width = height = 8.0  # a plate of about the same size, 8 R
     scf_ref = kirsch_fem(width, height, np.zeros((0, 2)), 0.0, refine=args.ref_refine)[1]
     for refine in args.fem_refine:
@@ -79,7 +80,7 @@ def main():
     (args.out / "fhem_kirsch.json").write_text(json.dumps({"benchmark": "fhem_kirsch_error_vs_time",
                                                            "scf_reference": scf_ref / S, "rows": rows}, indent=2))
     curves = {m + (" (peak stress)" if m == "fem-p2" else " (ligament rms)"):
-              [(r["run_s"], r["error"]) for r in rows if r["method"] == m] for m in ("fhem-vem", "fhem-bem", "fem-p2")}
+              [(r["run_s"], r["error"]) for r in rows if r["method"] == m] for m in [f"fhem-{e}" for e in ELEMENTS] + ["fem-p2"]}
     loglog_curves(curves, args.out / "fhem_kirsch.png", "run time [s] (median, compile excluded)", "relative error",
                   "Kirsch plate: error against run time")
     print(f"wrote {args.out / 'fhem_kirsch.json'} and fhem_kirsch.png")

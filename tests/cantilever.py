@@ -18,7 +18,7 @@ from jaxdem.models.fhem import edge_nodes, fhem_params, fhem_system
 LENGTH, HEIGHT, E, NU, TRACTION = 16 * np.sqrt(3.0), 6.0, 1.0, 0.25, -1e-3
 
 
-def fhem_cantilever(rows, element, n=1):
+def fhem_cantilever(rows, element, n=1, dtype="float64"):
     """``(system, params, tip)`` of the FHEM cantilever with ``rows`` cells through the
     depth (side ``a = 4 / rows``), ``n`` boundary elements per cell edge; ``tip(U)``
     averages the end deflection."""
@@ -28,7 +28,7 @@ def fhem_cantilever(rows, element, n=1):
     right = edge_nodes(mesh.external[mesh.face == "right"], n)
     fixed = np.zeros((nodes, 2), dtype=bool)
     fixed[left] = True
-    system = fhem_system(mesh, element, fixed=fixed, n=n)
+    system = fhem_system(mesh, element, fixed=fixed, n=n, dtype=dtype)
     length = np.asarray(system.node_length)[right] * mesh.a
     load = np.zeros((nodes, 2))
     load[right, 1] = TRACTION * length

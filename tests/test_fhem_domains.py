@@ -65,6 +65,60 @@ def test_kirsch_plate_against_the_continuum_under_refinement():
     assert scf / S == pytest.approx(3.15, abs=0.01)  # this 7.8 R plate; 3 for the infinite one
 
 
+def test_trefftz_cells_beat_the_former_vem_on_kirsch_and_the_gravity_column():
+    """Issue 15: per row count, the hybrid-Trefftz cell is at least as accurate as the VEM
+    at its former default stabilisation (``tau = 1/4`` on today's scale)."""
+    from kirsch import S, fhem_kirsch, kirsch_fem
+
+    kirsch = {}
+    for per_radius in (2, 4):
+        for element, tau in (("trefftz", 1.0), ("vem", 0.25)):
+            mesh, system, params, (index, points, half) = fhem_kirsch(per_radius, int(8 * per_radius / np.sqrt(3)),
+                                                                      element)
+            params = fhem_params(system, 1.0, 0.25, load=params.load, tau=tau)
+            fhem = np.asarray(solve_fhem(system, params).interface_traction)[index, 0]
+            fem = kirsch_fem(mesh.width, mesh.height, points, half, refine=1)[0]
+            away = points[:, 1] > 2.0
+            kirsch[element, per_radius] = np.sqrt(np.mean((fhem[away] - fem[away]) ** 2)) / S
+    # measured: Trefftz 0.77 %, 0.28 %; VEM tau = 1/4: 1.95 %, 1.53 % (tau = 1: 0.48 %, 0.082 %)
+    assert kirsch["trefftz", 2] < kirsch["vem", 2] and kirsch["trefftz", 4] < kirsch["vem", 4]
+    assert kirsch["trefftz", 4] < 0.5 * kirsch["trefftz", 2]
+    for rows in (4, 8):
+        trefftz, vem = _column("trefftz", rows), _column("vem", rows, tau=0.25)
+        # measured: sigma_yy rms 3.2e-3, 1.2e-3 (VEM 4.6e-3, 2.1e-3); settlement -9e-6, +1e-5 (VEM 1.4e-3, 5.7e-4)
+        assert trefftz[0] < vem[0] and abs(trefftz[1]) < 5e-5 < abs(vem[1]) and abs(trefftz[2] - 1.0) < 5e-8
+
+
+def test_trefftz_interior_stress_under_gravity_converges():
+    """The interior field of a Trefftz cell (modes + the body force's particular solution)
+    against the column's exact stress, at points inside the cells of the middle row."""
+    from jaxdem.elements import trefftz_interior_stress
+
+    errors = []
+    for rows in (4, 8):
+        E, nu, rho_g = 2.0, 0.25, 1e-3
+        mesh = honeycomb_rectangle(rows // 2, rows, 8.0 / rows)
+        side = _faces(mesh)
+        fixed = np.zeros((mesh.edge_cell.size, 2), bool)
+        fixed[side["bottom"], 1] = fixed[side["left"], 0] = fixed[side["right"], 0] = True
+        system = fhem_system(mesh, "trefftz", fixed=fixed)
+        U = np.asarray(solve_fhem(system, fhem_params(system, E, nu, body_force=[0.0, -rho_g])).displacement)
+        worst = 0.0
+        for cell, (vertices, centre) in enumerate(zip(mesh.cells, mesh.centres)):
+            if len(vertices) != 6 or abs(centre[1] - mesh.height / 2) > mesh.a:
+                continue
+            edges = np.arange(mesh.cell_first_edge[cell], mesh.cell_first_edge[cell + 1])
+            points = 0.5 * vertices  # halfway to the corners, cell coordinates
+            sigma = np.asarray(trefftz_interior_stress(polygon_boundary(vertices), points, U[edges].ravel(), E, nu,
+                                                       mesh.a, body=[0.0, -rho_g]))
+            syy = -rho_g * (mesh.height - (points[:, 1] * mesh.a + centre[1]))
+            exact = np.stack([nu / (1 - nu) * syy, syy, 0 * syy], axis=1)
+            worst = max(worst, np.abs(sigma - exact).max() / (rho_g * mesh.height))
+        errors.append(worst)
+    # measured, largest over the points: 1.7 %, 0.78 % of rho g H (first order, pointwise)
+    assert errors[1] < 0.6 * errors[0] and errors[0] < 0.025
+
+
 def test_kirsch_concentration_tends_to_three_as_the_plate_grows():
     from kirsch import S, kirsch_fem
 
@@ -73,13 +127,13 @@ def test_kirsch_concentration_tends_to_three_as_the_plate_grows():
     assert scf[0] > scf[1] > scf[2] > 3.0 and scf[2] < 3.07
 
 
-@pytest.mark.parametrize("element", ["vem", "bem"])
+@pytest.mark.parametrize("element", ["trefftz", "vem", "bem"])
 def test_body_force_resultant_of_one_cell(element):
     parts_of, _, body = ELEMENTS[element]
     for boundary in (hexagon_boundary(1), polygon_boundary(np.array([[0, 0], [1, 0], [1, 0.5], [0.2, 0.8]]))):
         T = np.asarray(body(parts_of(boundary), 0.25))
         resultant = (np.repeat(boundary.lengths, 2)[:, None] * T).reshape(-1, 2, 2).sum(axis=0) / boundary.area
-        if element == "vem":
+        if element != "bem":
             assert np.abs(resultant - np.eye(2)).max() < 1e-14
         else:  # measured: 1.040 on the hexagon, 1.047 / 1.057 on the quadrilateral (eq. 4's V)
             assert 1.02 < resultant[0, 0] < 1.07 and 1.02 < resultant[1, 1] < 1.07
@@ -107,14 +161,14 @@ def test_domain_integrals_equal_quadrature():
         assert np.abs(d_rr[0] - rr).max() < 1e-12
 
 
-def _column(element, rows, E=2.0, nu=0.25, rho_g=1e-3):
+def _column(element, rows, E=2.0, nu=0.25, rho_g=1e-3, tau=1.0):
     """Laterally confined column under its own weight (oedometric, plane strain)."""
     mesh = honeycomb_rectangle(rows // 2, rows, 8.0 / rows)
     side = _faces(mesh)
     fixed = np.zeros((mesh.edge_cell.size, 2), bool)
     fixed[side["bottom"], 1] = fixed[side["left"], 0] = fixed[side["right"], 0] = True
     system = fhem_system(mesh, element, fixed=fixed)
-    params = fhem_params(system, E, nu, body_force=[0.0, -rho_g])
+    params = fhem_params(system, E, nu, body_force=[0.0, -rho_g], tau=tau)
     sol = solve_fhem(system, params)
     stress = np.asarray(cell_stress(system, params, sol.displacement))
     centroid = np.array([polygon_centroid(c) * mesh.a + x for c, x in zip(mesh.cells, mesh.centres)])
@@ -138,13 +192,14 @@ def test_gravity_with_the_paper_cell_keeps_its_patch_error():
     assert 0.01 < s < 0.04 and -0.04 < top < -0.01 and 1.01 < weight < 1.03
 
 
-def test_eshelby_forces_of_a_uniform_eigenstrain_strain_the_vem_body_freely():
+@pytest.mark.parametrize("element", ["trefftz", "vem"])
+def test_eshelby_forces_of_a_uniform_eigenstrain_strain_the_body_freely(element):
     mesh = honeycomb_rectangle(4, 4, 1.0)
     side = _faces(mesh)
     fixed = np.zeros((mesh.edge_cell.size, 2), bool)
     fixed[side["left"], 0] = True
     fixed[side["bottom"][0], 1] = True
-    system = fhem_system(mesh, "vem", fixed=fixed)
+    system = fhem_system(mesh, element, fixed=fixed)
     eps = np.array([1e-3, 2e-3, 0.5e-3])
     params = fhem_params(system, 1.0, 0.3, eigenstrain=np.tile(eps, (mesh.n_cells, 1)))
     sol = solve_fhem(system, params)
@@ -160,14 +215,15 @@ def test_eshelby_forces_of_a_uniform_eigenstrain_strain_the_vem_body_freely():
     assert np.abs(np.asarray(sol.interface_traction)).max() < 1e-9
 
 
-def test_confined_swelling_stress():
+@pytest.mark.parametrize("element", ["trefftz", "vem"])
+def test_confined_swelling_stress(element):
     E, nu, e = 1.0, 0.3, 1e-3
     mesh = honeycomb_rectangle(4, 4, 1.0)
     side = _faces(mesh)
     fixed = np.zeros((mesh.edge_cell.size, 2), bool)
     fixed[side["left"], 0] = fixed[side["right"], 0] = True
     fixed[side["bottom"][0], 1] = True
-    system = fhem_system(mesh, "vem", fixed=fixed)
+    system = fhem_system(mesh, element, fixed=fixed)
     params = fhem_params(system, E, nu, eigenstrain=np.tile([e, e, 0.0], (mesh.n_cells, 1)))
     stress = np.asarray(cell_stress(system, params, solve_fhem(system, params).displacement))
     mu, lam = E / (2 * (1 + nu)), E * nu / ((1 + nu) * (1 - 2 * nu))

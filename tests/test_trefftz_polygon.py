@@ -178,3 +178,23 @@ def test_gradients_in_E_nu_and_the_penalty_match_central_differences():
     # measured 1.1e-7 with steps of 1e-4: the differences' truncation and the solve's round-off
     # (the displacements carry ~1e-11 relative noise; steps of 1e-6 give 1.5e-5)
     assert relative_error(g, central_difference(jax.jit(tip), x, 1e-4)) < 1e-6
+
+
+def test_float32_is_accurate_on_the_block_but_not_in_bending():
+    from cantilever import fhem_cantilever
+
+    from jaxdem.studies.cases import tension_block
+
+    for dtype, tol in (("float64", 1e-5), ("float32", 3e-3)):
+        system, params, errors = tension_block("trefftz", dtype=dtype)
+        sol = solve_fhem_jit(system, params)
+        assert sol.displacement.dtype == dtype
+        # measured E', nu' errors: -5.9e-7 (float64, alpha = 1e6); -1.2e-3, -1.3e-3 (float32, alpha = 1e3)
+        assert max(abs(e) for e in errors(sol.displacement)) < tol
+    tips = []
+    for dtype in ("float64", "float32"):
+        system, params, tip = fhem_cantilever(4, "trefftz", dtype=dtype)
+        tips.append(tip(solve_fhem_jit(system, params).displacement))
+    # the slender beam's stiffness is too ill-conditioned for float32 (VEM cells alike, -47 % and
+    # +31 %), although the backward error stays at 7e-8: use float64 in bending
+    assert abs(tips[1] / tips[0] - 1.0) > 0.1

@@ -1,8 +1,8 @@
 """Error against run time (``jaxdem report``): three studies on exact answers
 (:mod:`.cases`), each row ``{method, label, dof, compile_s, time, error}``.
 
-- :func:`fhem_elements`: the confined gravity column, BEM (the paper's cell) and VEM
-  cells, rows of cells through the height: error of the settlement.
+- :func:`fhem_elements`: the confined gravity column, hybrid-Trefftz, VEM and BEM (the
+  paper's cell) cells, rows of cells through the height: error of the settlement.
 - :func:`spfc_solvers`: the affine lattice block, the three linear solvers (CHOLMOD
   Cholesky, KLU, Jacobi-CG) over block sizes: error of the interior displacements.
 - :func:`smoothing_widths`: the bonded chain, hard law (secant) and smoothed laws
@@ -44,7 +44,7 @@ def timed(fn, repeat: int = 3, clear=clear_cache):
     return out, max(first - run, 0.0), run
 
 
-def fhem_elements(rows=(4, 8, 16), elements=("vem", "bem"), repeat: int = 3) -> list[dict]:
+def fhem_elements(rows=(4, 8, 16), elements=("trefftz", "vem", "bem"), repeat: int = 3) -> list[dict]:
     out = []
     for element in elements:
         for r in rows:
