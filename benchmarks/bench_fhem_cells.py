@@ -4,7 +4,7 @@
    pulled through the vertical edges of its ends): every element (``"trefftz"``,
    ``"vem"`` at ``tau = 1/4, 1, 4``, ``"bem"``, ``"bem_equilibrated"``,
    ``"bem_projected"``) with ``n = 1, 2, 3`` boundary elements per edge: compile time,
-   median cold run time and the error of the mean pull against the P2 continuum of
+   median cold run time (``jaxdem.studies.error_time.timed``) and the error of the mean pull against the P2 continuum of
    the same polygon (refined ``--ref-refine`` times and Richardson-extrapolated from
    the two finest meshes).
 2. **Cost per cell**: the material-free parts of one cell shape (NumPy, once per
@@ -30,8 +30,8 @@ import numpy as np
 
 import jaxdem  # noqa: F401  (float64)
 from jaxdem.elements import ELEMENTS, hexagon_boundary
-from jaxdem.solve.cholesky import clear_cache
-from jaxdem.solve.fhem_static import solve_fhem_static
+from jaxdem.solve.fhem_static import solve_fhem_jit
+from jaxdem.studies.error_time import timed
 
 HERE = Path(__file__).parent
 sys.path.insert(0, str(HERE.parent / "tests"))
@@ -49,17 +49,9 @@ def label(element, tau):
 
 def block_run(element, tau, n, repeat, reference):
     system, params, pull = fhem_block(element, n, tau)
-    t0 = time.perf_counter()
-    exe = jax.jit(lambda s, p: solve_fhem_static(s, p).displacement).lower(system, params).compile()
-    compile_s = time.perf_counter() - t0
-    times = []
-    for _ in range(repeat):
-        clear_cache()
-        t0 = time.perf_counter()
-        U = jax.block_until_ready(exe(system, params))
-        times.append(time.perf_counter() - t0)
+    U, compile_s, run_s = timed(lambda: solve_fhem_jit(system, params).displacement, repeat)
     return {"method": label(element, tau), "n": n, "dof": 2 * system.n_nodes, "compile_s": compile_s,
-            "run_s": float(np.median(times)), "error": pull(U) / reference - 1.0}
+            "run_s": run_s, "error": pull(U) / reference - 1.0}
 
 
 def cell_cost(element, cells, repeat):

@@ -23,21 +23,28 @@ def fhem_cantilever(rows, element, n=1, dtype="float64"):
     depth (side ``a = 4 / rows``), ``n`` boundary elements per cell edge; ``tip(U)``
     averages the end deflection."""
     mesh = honeycomb_rectangle(4 * rows, rows, 4.0 / rows)
+    return clamped_and_pulled(mesh, element, n, "left", "right", [0.0, TRACTION], 1, dtype=dtype)
+
+
+def clamped_and_pulled(mesh, element, n, clamped, loaded, traction, component, tau=1.0, dtype="float64"):
+    """``(system, params, gauge)``: the FHEM model of ``mesh`` (``E``, ``NU``) with the face
+    ``clamped`` held and a uniform ``traction`` on the face ``loaded``; ``gauge(U)`` is the
+    length-weighted mean displacement ``component`` of the loaded face."""
     nodes = mesh.edge_cell.size * n
-    left = edge_nodes(mesh.external[mesh.face == "left"], n)
-    right = edge_nodes(mesh.external[mesh.face == "right"], n)
+    held = edge_nodes(mesh.external[mesh.face == clamped], n)
+    pulled = edge_nodes(mesh.external[mesh.face == loaded], n)
     fixed = np.zeros((nodes, 2), dtype=bool)
-    fixed[left] = True
+    fixed[held] = True
     system = fhem_system(mesh, element, fixed=fixed, n=n, dtype=dtype)
-    length = np.asarray(system.node_length)[right] * mesh.a
+    length = np.asarray(system.node_length)[pulled] * mesh.a
     load = np.zeros((nodes, 2))
-    load[right, 1] = TRACTION * length
+    load[pulled] = np.asarray(traction) * length[:, None]
     weights = length / length.sum()
 
-    def tip(U):
-        return float(np.sum(np.asarray(U)[right, 1] * weights))
+    def gauge(U):
+        return float(np.sum(np.asarray(U)[pulled, component] * weights))
 
-    return system, fhem_params(system, E, NU, load=load), tip
+    return system, fhem_params(system, E, NU, load=load, tau=tau), gauge
 
 
 def cantilever_tip(length, height, E, nu, traction, refine=4):

@@ -14,31 +14,17 @@ import numpy as np
 from p2_elasticity import p2_elasticity
 from skfem import LinearForm, MeshTri, asm, condense, solve
 
+from cantilever import E, NU, clamped_and_pulled
 from jaxdem.geometry.honeycomb import honeycomb_block
-from jaxdem.models.fhem import edge_nodes, fhem_params, fhem_system
 
-PER_ROW, ROWS, E, NU, TRACTION = 6, 10, 1.0, 0.25, 1e-3
+PER_ROW, ROWS, TRACTION = 6, 10, 1e-3
 
 
 def fhem_block(element, n=1, tau=1.0):
     """``(system, params, pull)`` of the block with ``n`` boundary elements per edge;
     ``pull(U)`` is the mean horizontal displacement of the loaded edges."""
-    mesh = honeycomb_block(PER_ROW, ROWS)
-    nodes = mesh.edge_cell.size * n
-    left = edge_nodes(mesh.external[mesh.face == "left_end"], n)
-    right = edge_nodes(mesh.external[mesh.face == "right_end"], n)
-    fixed = np.zeros((nodes, 2), dtype=bool)
-    fixed[left] = True
-    system = fhem_system(mesh, element, fixed=fixed, n=n)
-    length = np.asarray(system.node_length)[right] * mesh.a
-    load = np.zeros((nodes, 2))
-    load[right, 0] = TRACTION * length
-    weights = length / length.sum()
-
-    def pull(U):
-        return float(np.sum(np.asarray(U)[right, 0] * weights))
-
-    return system, fhem_params(system, E, NU, load=load, tau=tau), pull
+    return clamped_and_pulled(honeycomb_block(PER_ROW, ROWS), element, n, "left_end", "right_end", [TRACTION, 0.0],
+                              0, tau=tau)
 
 
 def block_fem(refine=3):

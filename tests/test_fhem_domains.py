@@ -72,12 +72,13 @@ def test_trefftz_cells_beat_the_former_vem_on_kirsch_and_the_gravity_column():
 
     kirsch = {}
     for per_radius in (2, 4):
+        fem = None
         for element, tau in (("trefftz", 1.0), ("vem", 0.25)):
             mesh, system, params, (index, points, half) = fhem_kirsch(per_radius, int(8 * per_radius / np.sqrt(3)),
                                                                       element)
             params = fhem_params(system, 1.0, 0.25, load=params.load, tau=tau)
             fhem = np.asarray(solve_fhem(system, params).interface_traction)[index, 0]
-            fem = kirsch_fem(mesh.width, mesh.height, points, half, refine=1)[0]
+            fem = kirsch_fem(mesh.width, mesh.height, points, half, refine=1)[0] if fem is None else fem
             away = points[:, 1] > 2.0
             kirsch[element, per_radius] = np.sqrt(np.mean((fhem[away] - fem[away]) ** 2)) / S
     # measured: Trefftz 0.77 %, 0.28 %; VEM tau = 1/4: 1.95 %, 1.53 % (tau = 1: 0.48 %, 0.082 %)
