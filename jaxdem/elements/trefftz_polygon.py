@@ -80,28 +80,28 @@ def mode_list(degree: int) -> list[tuple[str, int, complex]]:
     return modes
 
 
-def mode_fields(modes, x, xp=np):
+def mode_fields(modes, x):
     """Displacement parts and stresses of the modes at the points ``x`` ``(q, 2)``.
 
     Returns ``U0, U1`` ``(q, 2, M)`` with ``u = U0 + kappa U1`` (``mu = 1``) and
     ``S`` ``(q, 3, M)``: ``(s_xx, s_yy, s_xy)``, which do not depend on ``kappa``.
     """
     z = x[:, 0] + 1j * x[:, 1]
-    zc = xp.conj(z)
+    zc = np.conj(z)
     u0, u1, s = [], [], []
     for kind, k, coef in modes:
         if kind == "phi":
             phi, d1 = coef * z**k, coef * k * z ** (k - 1)
             d2 = coef * k * (k - 1) * z ** (k - 2) if k >= 2 else 0.0 * z
-            w0, w1 = -0.5 * z * xp.conj(d1), 0.5 * phi
-            total, diff = 4.0 * xp.real(d1), 2.0 * zc * d2
+            w0, w1 = -0.5 * z * np.conj(d1), 0.5 * phi
+            total, diff = 4.0 * np.real(d1), 2.0 * zc * d2
         else:
-            w0, w1 = -0.5 * xp.conj(coef * z**k), 0.0 * z
-            total, diff = 0.0 * xp.real(z), 2.0 * coef * k * z ** (k - 1)
-        u0.append(xp.stack([xp.real(w0), xp.imag(w0)], axis=1))
-        u1.append(xp.stack([xp.real(w1), xp.imag(w1)], axis=1))
-        s.append(xp.stack([0.5 * (total - xp.real(diff)), 0.5 * (total + xp.real(diff)), 0.5 * xp.imag(diff)], axis=1))
-    return xp.stack(u0, axis=-1), xp.stack(u1, axis=-1), xp.stack(s, axis=-1)
+            w0, w1 = -0.5 * np.conj(coef * z**k), 0.0 * z
+            total, diff = 0.0 * np.real(z), 2.0 * coef * k * z ** (k - 1)
+        u0.append(np.stack([np.real(w0), np.imag(w0)], axis=1))
+        u1.append(np.stack([np.real(w1), np.imag(w1)], axis=1))
+        s.append(np.stack([0.5 * (total - np.real(diff)), 0.5 * (total + np.real(diff)), 0.5 * np.imag(diff)], axis=1))
+    return np.stack(u0, axis=-1), np.stack(u1, axis=-1), np.stack(s, axis=-1)
 
 
 def _traction(S, normals):
@@ -145,7 +145,7 @@ def trefftz_parts(boundary, degree: int | None = None, quadrature: int | None = 
     if degree < 3 * n:
         raise InvalidParameterError(f"the Trefftz degree must be at least 3 n = {3 * n} for {n} elements per edge")
     quadrature = degree + 1 if quadrature is None else int(quadrature)
-    if quadrature < (degree + 1) // 2 + (degree + 1) % 2:
+    if quadrature < degree:  # H's integrand has degree 2 degree - 1
         raise InvalidParameterError(f"{quadrature} Gauss points do not integrate degree-{degree} modes exactly")
     origin = polygon_centroid(boundary.vertices) if origin is None else np.asarray(origin, dtype=np.float64)
     h = float(np.max(np.linalg.norm(boundary.vertices - origin, axis=1))) if scale is None else float(scale)
@@ -179,7 +179,7 @@ def trefftz_parts(boundary, degree: int | None = None, quadrature: int | None = 
     Fb = -R @ np.linalg.solve(R.T @ R, work)  # nodal forces of a lambda_b in equilibrium with b, (2 s, 2)
     return {
         "H0": gamma(U0, T), "H1": gamma(U1, T), "B0": edge_mean(U0), "B1": edge_mean(U1), "P": P, "Lam": Lam,
-        "len_a": np.repeat(boundary.lengths, 2), "h": np.asarray(h),
+        "len_a": np.repeat(boundary.lengths, 2), "h": np.asarray(h), "origin": origin,
         "Bq": edge_mean(q), "Ga0": gamma(U0, Ta), "Ga1": gamma(U1, Ta), "Gb0": gamma(U0, Tb), "Gb1": gamma(U1, Tb),
         "Fb": Fb,
     }
@@ -190,19 +190,18 @@ def _kappa(nu, plane):
 
 
 def _flexibility(parts, kappa):
-    """``H``, ``B`` and ``F = P^T B H^-1 B^T P`` with the factor ``H^-1 B^T P`` (pure JAX)."""
+    """``H``, ``B`` and ``F = P^T B H^-1 B^T P`` (pure JAX)."""
     H = parts["H0"] + kappa * parts["H1"]
     H = 0.5 * (H + H.T)
     B = parts["B0"] + kappa * parts["B1"]
     X = B.T @ parts["P"]
-    Y = jnp.linalg.solve(H, X)
-    F = X.T @ Y
-    return H, B, 0.5 * (F + F.T), Y
+    F = X.T @ jnp.linalg.solve(H, X)
+    return H, B, 0.5 * (F + F.T)
 
 
 def trefftz_force_stiffness(parts, nu, plane: str = "strain"):
     """Nodal-force stiffness ``K = Lambda P F^-1 P^T Lambda`` (``mu = 1``, dimensionless)."""
-    _, _, F, _ = _flexibility(parts, _kappa(nu, plane))
+    _, _, F = _flexibility(parts, _kappa(nu, plane))
     LP = parts["Lam"][:, None] * parts["P"]
     return LP @ jnp.linalg.solve(F, LP.T)
 
@@ -214,9 +213,10 @@ def trefftz_stiffness_from_parts(parts, E, nu, a, plane: str = "strain"):
 
 
 def _body_state(parts, kappa):
-    """Per unit body force (local units): ``f0`` ``(2 s, 2)`` of the module docstring and
-    the map from node displacements to ``beta`` pieces."""
-    H, B, F, Y = _flexibility(parts, kappa)
+    """``H``, ``B``, ``F``, ``g = int N^T t_p`` and the frame traction ``lambda_b + P beta_b``
+    (as ``lambda_b``, ``beta_b``) of the cell with fixed nodes, per unit body force, in
+    local units (module docstring)."""
+    H, B, F = _flexibility(parts, kappa)
     s_, r_ = (kappa - 1.0) / (kappa + 1.0), (3.0 - kappa) / (kappa + 1.0)
     g = parts["Ga0"] + kappa * parts["Ga1"] + r_ * (parts["Gb0"] + kappa * parts["Gb1"])  # int N^T t_p
     lam_b = parts["Fb"] / parts["Lam"][:, None]
@@ -239,8 +239,7 @@ def trefftz_interior_stress(boundary, xi, u, E, nu, a, plane: str = "strain", bo
     ``N c + u_p`` of the module docstring, the role of the BEM's eq. (7). Returns ``(q, 3)``.
     ``parts`` (from :func:`trefftz_parts`) may be passed to reuse them."""
     parts = trefftz_parts(boundary) if parts is None else parts
-    origin = polygon_centroid(boundary.vertices)
-    h = float(parts["h"])
+    origin, h = np.asarray(parts["origin"]), float(parts["h"])
     kappa = _kappa(nu, plane)
     mu = E / (2.0 * (1.0 + nu))
     H, B, F, g, lam_b, beta_b = _body_state(parts, kappa)
