@@ -61,6 +61,7 @@ differentiable in ``E`` and ``nu``.
 
 from __future__ import annotations
 
+import jax
 import jax.numpy as jnp
 import numpy as np
 
@@ -194,16 +195,15 @@ def _flexibility(parts, kappa):
     H = parts["H0"] + kappa * parts["H1"]
     H = 0.5 * (H + H.T)
     B = parts["B0"] + kappa * parts["B1"]
-    X = B.T @ parts["P"]
-    F = X.T @ jnp.linalg.solve(H, X)
-    return H, B, 0.5 * (F + F.T)
+    X = jax.scipy.linalg.solve_triangular(jnp.linalg.cholesky(H), B.T @ parts["P"], lower=True)
+    return H, B, X.T @ X
 
 
 def trefftz_force_stiffness(parts, nu, plane: str = "strain"):
     """Nodal-force stiffness ``K = Lambda P F^-1 P^T Lambda`` (``mu = 1``, dimensionless)."""
     _, _, F = _flexibility(parts, _kappa(nu, plane))
-    LP = parts["Lam"][:, None] * parts["P"]
-    return LP @ jnp.linalg.solve(F, LP.T)
+    Y = jax.scipy.linalg.solve_triangular(jnp.linalg.cholesky(F), (parts["Lam"][:, None] * parts["P"]).T, lower=True)
+    return Y.T @ Y
 
 
 def trefftz_stiffness_from_parts(parts, E, nu, a, plane: str = "strain"):
