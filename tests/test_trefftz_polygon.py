@@ -175,8 +175,8 @@ def test_gradients_in_E_nu_and_the_penalty_match_central_differences():
 
     x = np.array([1.3, 0.22, 50.0])
     g = jax.grad(tip)(jnp.asarray(x))
-    # measured 1.1e-7 with steps of 1e-4: the differences' truncation and the solve's round-off
-    # (the displacements carry ~1e-11 relative noise; steps of 1e-6 give 1.5e-5)
+    # measured 7.5e-8 with steps of 1e-4: the differences' truncation and the solve's round-off
+    # (the displacements carry ~1e-11 relative noise; steps of 1e-6 give 6.5e-6)
     assert relative_error(g, central_difference(jax.jit(tip), x, 1e-4)) < 1e-6
 
 
