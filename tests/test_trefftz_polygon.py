@@ -10,9 +10,10 @@ from helpers import central_difference, relative_error
 
 from jaxdem.elements import ELEMENTS, hexagon_boundary, polygon_boundary, polygon_centroid
 from jaxdem.elements.trefftz_polygon import (
-    rigid_modes, trefftz_body_tractions, trefftz_force_stiffness, trefftz_interior_stress, trefftz_parts,
+    trefftz_body_tractions, trefftz_force_stiffness, trefftz_interior_stress, trefftz_parts,
 )
 from jaxdem.errors import InvalidParameterError
+from jaxdem.geometry.rigid import rigid_body_modes
 from jaxdem.geometry.honeycomb import honeycomb_rectangle
 from jaxdem.solve.fhem_static import solve_fhem_jit
 
@@ -56,7 +57,7 @@ def test_cell_is_symmetric_psd_with_three_rigid_modes_and_an_exact_patch_test(na
         assert np.abs(K - K.T).max() < 1e-14 * scale  # measured <= 4e-16
         eig = np.linalg.eigvalsh(K)
         assert np.abs(eig[:3]).max() < 1e-13 * scale and eig[3] > 1e-3 * scale  # rank 2 s - 3, PSD
-        R = rigid_modes(boundary.nodes)
+        R = rigid_body_modes(boundary.nodes)
         assert np.abs(K @ R).max() < 1e-13 * scale * np.abs(R).max()
         for eps in np.eye(3):
             u, f = _uniform_strain(boundary, eps, nu)
@@ -94,7 +95,7 @@ def test_body_load_has_the_resultant_and_moment_of_the_body_force(name):
     T = np.asarray(trefftz_body_tractions(trefftz_parts(boundary), 0.25))
     f = np.repeat(boundary.lengths, 2)[:, None] * T  # nodal forces per unit b
     assert np.abs(f.reshape(-1, 2, 2).sum(axis=0) - boundary.area * np.eye(2)).max() < 1e-13 * boundary.area
-    moment = rigid_modes(boundary.nodes)[:, 2] @ f
+    moment = rigid_body_modes(boundary.nodes)[:, 2] @ f
     x_c = polygon_centroid(boundary.vertices)
     assert np.abs(moment - boundary.area * np.array([-x_c[1], x_c[0]])).max() < 1e-12 * boundary.area
 
@@ -140,7 +141,7 @@ def test_rigid_mode_defects_are_most_of_the_paper_cell_error():
     parts_of, stiffness, _ = ELEMENTS["bem_projected"]
     boundary = hexagon_boundary(1)
     K = np.asarray(stiffness(parts_of(boundary), 1.0, 0.25, 1.0)) * np.repeat(boundary.lengths, 2)[:, None]
-    R = rigid_modes(boundary.nodes)
+    R = rigid_body_modes(boundary.nodes)
     assert np.abs(K @ R).max() < 1e-13 * np.abs(K).max() and np.abs(R.T @ K).max() < 1e-13 * np.abs(K).max()
 
 

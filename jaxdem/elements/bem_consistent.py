@@ -20,12 +20,12 @@ from __future__ import annotations
 import numpy as np
 
 from .bem_hexagon import bem_parts, bem_stiffness_from_parts
-from .trefftz_polygon import rigid_modes
+from ..geometry.rigid import rigid_body_modes
 
 
 def bem_consistent_parts(boundary) -> dict[str, np.ndarray]:
     """:func:`~jaxdem.elements.bem_hexagon.bem_parts` with the rigid-mode projector ``Q``."""
-    R = rigid_modes(boundary.nodes - boundary.nodes.mean(axis=0))
+    R = rigid_body_modes(boundary.nodes - boundary.nodes.mean(axis=0))
     Q = np.eye(R.shape[0]) - R @ np.linalg.solve(R.T @ R, R.T)
     return {**bem_parts(boundary), "Q": Q, "len_a": np.repeat(boundary.lengths, 2)}
 

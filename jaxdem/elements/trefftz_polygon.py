@@ -66,6 +66,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from ..errors import InvalidParameterError
+from ..geometry.rigid import rigid_body_modes
 from .bem_hexagon import polygon_centroid
 from .kelvin import effective_poisson
 
@@ -122,13 +123,6 @@ def _particular(x):
     return q, Sa, Sb
 
 
-def rigid_modes(nodes):
-    """``(2 s, 3)``: translations x, y and the rotation sampled at the nodes."""
-    x, y = nodes[:, 0], nodes[:, 1]
-    one, zero = np.ones_like(x), np.zeros_like(x)
-    return np.stack([np.stack(f, axis=1).ravel() for f in ((one, zero), (zero, one), (-y, x))], axis=1)
-
-
 def trefftz_parts(boundary, degree: int | None = None, quadrature: int | None = None,
                   origin=None, scale=None) -> dict[str, np.ndarray]:
     """Material-free parts of the Trefftz cell whose ``boundary`` is in units of ``a`` (NumPy).
@@ -171,7 +165,7 @@ def trefftz_parts(boundary, degree: int | None = None, quadrature: int | None = 
     q, Sa, Sb = _particular(pts)
     Ta, Tb = _traction(Sa, normals), _traction(Sb, normals)
     Lam = np.repeat(lengths, 2)
-    R = rigid_modes(nodes)
+    R = rigid_body_modes(nodes)
     # equilibrated frame tractions: the null space of the rigid work R^T Lambda
     P = np.linalg.svd((R * Lam[:, None]).T)[2][3:].T
     area = boundary.area / h**2

@@ -49,15 +49,17 @@ from __future__ import annotations
 import jax.numpy as jnp
 import numpy as np
 
+from ..geometry.rigid import rigid_body_modes
 from .bem_hexagon import hexagon_boundary, polygon_centroid
 from .kelvin import check_elastic_constants, effective_poisson
 
 def _linear_fields(nodes: np.ndarray) -> np.ndarray:
     """``(12 n, 6)``: translations x, y, rotation, strains xx, yy, xy at the nodes."""
     x, y = nodes[:, 0], nodes[:, 1]
-    zero, one = np.zeros_like(x), np.ones_like(x)
-    fields = [(one, zero), (zero, one), (-y, x), (x, zero), (zero, y), (y, x)]
-    return np.stack([np.stack(f, axis=1).ravel() for f in fields], axis=1)
+    zero = np.zeros_like(x)
+    strains = [(x, zero), (zero, y), (y, x)]
+    return np.concatenate([rigid_body_modes(nodes), np.stack([np.stack(f, axis=1).ravel() for f in strains], axis=1)],
+                          axis=1)
 
 
 def strain_operator(boundary) -> np.ndarray:

@@ -29,6 +29,7 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
 from ..errors import FloatingBodyError, InvalidParameterError, RigidBodyModeError
+from ..geometry.rigid import rigid_body_modes
 
 ZERO_ENERGY = 1e-12  # relative energy below which a mode counts as free
 
@@ -124,14 +125,9 @@ def check_supports(system, params) -> None:
 def _rigid_modes(centre, members, dpb):
     """Names and ``(3, n_dof)`` unit rigid translations and rotation (about the cluster
     centroid) of the ``members``, in scaled DOFs."""
-    nb = centre.shape[0]
-    modes = np.zeros((3, nb, dpb))
-    modes[0, members, 0] = 1.0
-    modes[1, members, 1] = 1.0
+    modes = np.zeros((3, centre.shape[0], dpb))
     rel = centre[members] - centre[members].mean(axis=0)
-    modes[2, members, 0], modes[2, members, 1] = -rel[:, 1], rel[:, 0]
-    if dpb == 3:
-        modes[2, members, 2] = 1.0
+    modes[:, members] = rigid_body_modes(rel, dpb).reshape(members.size, dpb, 3).transpose(2, 0, 1)
     modes[2] /= max(np.abs(modes[2]).max(), 1e-300)
     return ("translation x", "translation y", "rotation"), modes.reshape(3, -1)
 

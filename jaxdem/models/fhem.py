@@ -45,6 +45,7 @@ from ..elements import ELEMENTS, SYMMETRIC, polygon_boundary
 from ..elements.kelvin import check_elastic_constants, effective_poisson, is_traced
 from ..errors import InvalidParameterError
 from ..geometry.honeycomb import PolygonMesh
+from ..geometry.rigid import rigid_body_modes
 from ..solve.sparse import SparsePattern, build_pattern
 
 # Penalty alpha = k_n a / E, per dtype, from the penalty study (8 x 8 VEM block in tension,
@@ -258,7 +259,9 @@ def fhem_system(mesh: PolygonMesh, element: str = "trefftz", plane: str = "strai
         spring_dofs=jnp.asarray(spring_dofs, dtype=jnp.int32), spring_frame=jnp.asarray(frame, dtype=dtype),
         spring_length=jnp.asarray(node_length[a_], dtype=dtype), node_length=jnp.asarray(node_length, dtype=dtype),
         node_xy=jnp.asarray(node_xy, dtype=dtype),
-        free=jnp.asarray(~fixed.reshape(-1)), pattern=build_pattern(list(group_dofs) + [spring_dofs], 2 * n_nodes),
+        free=jnp.asarray(~fixed.reshape(-1)),
+        pattern=build_pattern(list(group_dofs) + [spring_dofs], 2 * n_nodes,
+                              rigid_body_modes((node_xy - node_xy.mean(axis=0)) / mesh.a).astype(dtype), 2),
         a=mesh.a, element=element, plane=plane, per_edge=int(n), dtype=dtype,
     )
 

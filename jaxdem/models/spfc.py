@@ -32,6 +32,7 @@ from jaxtyping import Array, Bool, Float, Int
 
 from ..errors import FloatingBodyError
 from ..geometry.contacts import ContactTopology
+from ..geometry.rigid import rigid_body_modes
 from ..solve.sparse import SparsePattern, build_pattern
 from .kinematics import jump_operator
 
@@ -183,7 +184,9 @@ def spfc_system(topology: ContactTopology, rotations: bool = True, fixed=None, d
     return SPFCSystem(
         i=jnp.asarray(topology.i), j=jnp.asarray(topology.j), b=jnp.asarray(b, dtype=dtype),
         dofs=jnp.asarray(dofs, dtype=jnp.int32), mask=jnp.asarray(topology.mask, dtype=dtype),
-        free=jnp.asarray(~fixed.reshape(-1)), pattern=build_pattern(dofs, nb * dpb),
+        free=jnp.asarray(~fixed.reshape(-1)),
+        pattern=build_pattern(dofs, nb * dpb, rigid_body_modes((centre - centre.mean(axis=0)) / length, dpb).astype(dtype),
+                              dpb),
         disk_area=jnp.asarray(np.pi * topology.radius**2, dtype=dtype), centre=jnp.asarray(centre), length=length,
         n_disks=topology.n_disks, n_bodies=nb, rotations=rotations,
     )

@@ -29,9 +29,14 @@ class FHEMSolution(eqx.Module):
     residual: Float[Array, ""]
 
 
+def fhem_matrix(system, params) -> Float[Array, " nnz"]:
+    """The stiffness values (units of ``E``) of cells and interface springs on the pattern."""
+    return system.pattern.assemble(*system.cell_blocks(params), system.spring_blocks(params))
+
+
 def solve_fhem_static(system, params, method: str = "auto") -> FHEMSolution:
     """Static equilibrium of an FHEM assembly (module docstring)."""
-    values = system.pattern.assemble(*system.cell_blocks(params), system.spring_blocks(params))
+    values = fhem_matrix(system, params)
     force_unit = params.E * system.a
     load = system.nodal_loads(params)
     u_presc = jnp.where(system.free, 0.0, (params.prescribed / system.a).reshape(-1))

@@ -15,7 +15,14 @@ Three backends, chosen in one place (:func:`linear_solve`):
   solve. Convergence is checked: the true relative residual is returned and the
   caller turns a miss into :class:`SingularAssemblyError`.
 
-Both take the matrix as values on a :class:`SparsePattern`.
+- ``"amg"`` (default on CPU for symmetric systems of more than ``AMG_MIN_DOF``
+  DOFs whose pattern knows its rigid-body modes): smoothed-aggregation multigrid
+  (pyamg) preconditioned CG on the host, adjoint by the same hierarchy;
+  ``"amg_jax"``: the same V-cycle in JAX, for accelerators, on a hierarchy attached
+  with :func:`jaxdem.solve.amg.attach_amg` (:mod:`jaxdem.solve.amg`). Both check
+  their true residual and return NaN when they miss it.
+
+All take the matrix as values on a :class:`SparsePattern`.
 """
 
 from __future__ import annotations
@@ -25,17 +32,23 @@ import jax.numpy as jnp
 import klujax
 from jaxtyping import Array, Float
 
-from . import cholesky
+from . import amg, cholesky
 from .sparse import SparsePattern
 
-METHODS = ("auto", "cholesky", "direct", "cg")
+METHODS = ("auto", "cholesky", "direct", "cg", "amg", "amg_jax")
+# above this many DOFs "auto" picks "amg" for symmetric systems on CPU
+# (benchmarks/bench_amg.py: the AMG set-up and solve overtake CHOLMOD near here)
+AMG_MIN_DOF = 150_000
 
 
-def default_method(symmetric: bool = True) -> str:
-    """CPU: ``"cholesky"`` for symmetric systems (when cholespy is present), else
-    ``"direct"``; accelerators: ``"cg"``."""
+def default_method(symmetric: bool = True, pattern: SparsePattern | None = None) -> str:
+    """CPU: ``"cholesky"`` for symmetric systems (when cholespy is present; ``"amg"``
+    above ``AMG_MIN_DOF`` DOFs where the pattern has its rigid-body modes), else
+    ``"direct"``; accelerators: ``"amg_jax"`` where a hierarchy is attached, else ``"cg"``."""
     if jax.default_backend() != "cpu":
-        return "cg"
+        return "amg_jax" if pattern is not None and pattern.hierarchy is not None else "cg"
+    if symmetric and pattern is not None and pattern.near_null is not None and pattern.n > AMG_MIN_DOF:
+        return "amg"
     return "cholesky" if symmetric and cholesky.available() else "direct"
 
 
@@ -55,10 +68,11 @@ def linear_solve(
 
     - `pattern`, `values`: the matrix.
     - `rhs`: right-hand side, shape ``(n,)``.
-    - `method`: ``"auto"``, ``"cholesky"``, ``"direct"`` or ``"cg"`` (module docstring).
+    - `method`: ``"auto"``, ``"cholesky"``, ``"direct"``, ``"cg"``, ``"amg"`` or
+      ``"amg_jax"`` (module docstring).
     - `tol`, `maxiter`: Krylov stopping rule: relative residual (default 1e-12 in
       float64, 1e-6 in float32) and iteration cap (default ``10 n``).
-    - `symmetric`: whether ``K`` is symmetric (required by ``"cholesky"`` and ``"cg"``).
+    - `symmetric`: whether ``K`` is symmetric (required by every method but ``"direct"``).
     - `transpose`: solve ``K^T x = rhs`` instead (adjoint solves of non-symmetric systems).
 
     **Returns:** ``x``, shape ``(n,)``.
@@ -68,7 +82,7 @@ def linear_solve(
     if method not in METHODS:
         raise InvalidParameterError(f"unknown linear solver {method!r}; use one of {METHODS}")
     if method == "auto":
-        method = default_method(symmetric)
+        method = default_method(symmetric, pattern)
     if method != "direct" and not symmetric:
         raise InvalidParameterError(f"linear solver {method!r} needs a symmetric matrix; use 'direct'")
     if method == "direct":
@@ -78,6 +92,10 @@ def linear_solve(
         return klujax.solve(rows, cols, values, rhs)
     if method == "cholesky":
         return cholesky.cholesky_solve(pattern.rows, pattern.cols, values, rhs)
+    if method == "amg":
+        return amg.amg_solve(pattern, values, rhs, tol, maxiter)
+    if method == "amg_jax":
+        return amg.amg_jax_solve(pattern, values, rhs, tol, maxiter)
     inv_diag = 1.0 / pattern.diagonal(values)
     if tol is None:
         tol = 1e-12 if values.dtype == jnp.float64 else 1e-6

@@ -12,6 +12,11 @@ which is where prescribed DOFs get their unit pivot.
 Shapes: ``rows, cols: (nnz,) int32``; ``slots``: one ``(n_blocks, m*m) int32``
 array per group, mapping entry ``(a, b)`` of block ``e`` to ``slots[e, a*m + b]``;
 ``diag: (n,) int32``.
+
+A pattern may also carry what multigrid needs (:mod:`jaxdem.solve.amg`): the
+assembly's rigid-body modes ``near_null`` ``(n, 3)`` in the solver's DOFs and the
+DOFs per node ``block`` (host path), and a device-side ``hierarchy``
+(:func:`jaxdem.solve.amg.attach_amg`).
 """
 
 from __future__ import annotations
@@ -31,6 +36,9 @@ class SparsePattern(eqx.Module):
     slots: tuple[Int[Array, "blocks mm"], ...]
     diag: Int[Array, " n"]
     n: int = eqx.field(static=True)
+    near_null: Float[Array, "n 3"] | None = None
+    block: int = eqx.field(static=True, default=1)
+    hierarchy: eqx.Module | None = None
 
     @property
     def nnz(self) -> int:
@@ -62,7 +70,7 @@ class SparsePattern(eqx.Module):
         )
 
 
-def build_pattern(dofs, n: int) -> SparsePattern:
+def build_pattern(dofs, n: int, near_null=None, block: int = 1) -> SparsePattern:
     """Pattern of ``sum_e P_e^T k_e P_e`` for blocks with global DOF lists ``dofs``.
 
     **Arguments:**
@@ -70,6 +78,8 @@ def build_pattern(dofs, n: int) -> SparsePattern:
     - `dofs`: ``(n_blocks, m)`` global DOF indices of each block, or a list of
       such arrays (one per group; block sizes may differ between groups).
     - `n`: total number of DOFs.
+    - `near_null`, `block`: the rigid-body modes ``(n, 3)`` and the DOFs per node,
+      for multigrid (module docstring); ``None`` where unknown.
 
     **Returns:** the :class:`SparsePattern` (diagonal always included).
     """
@@ -92,4 +102,6 @@ def build_pattern(dofs, n: int) -> SparsePattern:
         slots=slots,
         diag=jnp.asarray(inverse[bounds[-1]:], dtype=jnp.int32),
         n=int(n),
+        near_null=None if near_null is None else jnp.asarray(near_null),
+        block=int(block),
     )

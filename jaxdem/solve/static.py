@@ -109,8 +109,8 @@ def solve_static(
 
     - `system`: from :func:`jaxdem.models.spfc_system`.
     - `params`: stiffnesses, loads, prescribed values, eigenforces, gravity.
-    - `method`: linear solver, ``"auto"``, ``"cholesky"``, ``"direct"`` or ``"cg"``
-      (:func:`jaxdem.solve.linear_solve`).
+    - `method`: linear solver, ``"auto"``, ``"cholesky"``, ``"direct"``, ``"cg"``,
+      ``"amg"`` or ``"amg_jax"`` (:func:`jaxdem.solve.linear_solve`).
     - `maxiter`: iteration cap of the Krylov solver (default ``10 n``).
 
     **Returns:** a :class:`StaticSolution`.
@@ -145,8 +145,8 @@ def solve(
     check_params(system, params)
     check_supports(system, params)
     cause = (
-        "the Krylov solver did not converge (raise maxiter or use method='direct')"
-        if (default_method() if method == "auto" else method) == "cg"
+        "the Krylov solver did not converge (raise maxiter or use method='cholesky')"
+        if (default_method(True, system.pattern) if method == "auto" else method) in ("cg", "amg", "amg_jax")
         else "the stiffness matrix is singular or too ill-conditioned (a mechanism the support checks did not catch)"
     )
     return checked_run(lambda: solve_static_jit(system, params, method, maxiter),

@@ -1,0 +1,368 @@
+"""Algebraic multigrid: smoothed-aggregation preconditioned conjugate gradients, from JAX.
+
+A direct factorisation of a 2D assembly costs ~N^1.4 (nested-dissection fill); one
+multigrid-preconditioned CG iteration costs ~N and the iteration count barely grows.
+The hierarchy is pyamg's smoothed aggregation (Vanek, Mandel & Brezina 1996): nodes
+are aggregated (the matrix as ``block x block`` BSR, the DOFs of one body or FHEM
+node together), and the assembly's rigid-body modes (``pattern.near_null``: the two
+translations and the rotation, :func:`jaxdem.geometry.rigid.rigid_body_modes`) span
+every coarse space, as they must for elasticity. It serves the symmetric positive
+definite systems: SPFC with or without rotations and FHEM with symmetric cells.
+
+Two paths share one hierarchy:
+
+- ``"amg"`` (host, CPU): a ``jax.pure_callback`` runs SciPy's CG with pyamg's V-cycle
+  (symmetric Gauss-Seidel smoothing, point-wise on CSR: 5x cheaper than pyamg's block
+  sweep) as the preconditioner, inside ``lax.custom_linear_solve(symmetric=True)``: the
+  gradient is one adjoint solve with the same hierarchy. Under ``vmap`` the batch
+  members are solved one after another, on one hierarchy.
+- ``"amg_jax"`` (device, GPU-capable): :func:`attach_amg` turns the hierarchy into
+  arrays on the system's pattern (:class:`AMGHierarchy`); the V-cycle (Chebyshev
+  smoothing on the Jacobi-scaled operator, dense coarse solve) runs in JAX as the
+  preconditioner of ``jax.scipy.sparse.linalg.cg`` on the *current* matrix. Its
+  prolongators and coarse operators are those of the set-up matrix: a preconditioner
+  only has to be close, CG makes the answer exact.
+
+**Set-up reuse.** The host path keeps one hierarchy per sparsity pattern
+(``CACHE_SIZE`` patterns). A solve with other values (a calibration step, a Newton
+iteration, another realisation) runs PCG on the new matrix with the hierarchy it has.
+A changed stiffness forces a new set-up from the current values when that PCG does
+not converge within a budget: ``REBUILD_FACTOR`` times the iterations of the set-up
+matrix plus ``REBUILD_SLACK``, about what a new set-up costs in iterations. So the
+old hierarchy is kept as long as its extra iterations cost less than a new one:
+through calibration steps and realisations of moderate scatter, not through a bond
+field broken in places or ``k_t / k_n`` moved by orders of magnitude, whose smooth
+modes the old aggregates no longer carry. ``stats`` counts set-ups, reuses,
+iterations and failures.
+
+**Convergence is checked.** CG stops at the relative residual ``tol`` or, where the
+system is too ill-conditioned for that (``||r|| / ||b||`` cannot fall below about
+``eps cond(K)``), at the normwise backward error ``BACKWARD_TOL``
+(:func:`stopping_residual`). After every host solve the true residual is computed;
+above ``CHECK_FACTOR`` times the stopping residual after a fresh set-up, the solve
+returns NaN, which the checked front ends
+(:func:`jaxdem.solve.solve`, :func:`jaxdem.solve.fhem_static.solve_fhem`) report as a
+:class:`~jaxdem.errors.SingularAssemblyError`. The device path does the same in JAX.
+Never a silent wrong answer.
+
+Shapes: ``rows, cols: (nnz,) int32``, ``values: (nnz,)``, ``rhs: (n,)``,
+``near_null: (n, 3)``; float64 (float32 works, at ``tol = 1e-5``).
+"""
+
+from __future__ import annotations
+
+import functools
+import threading
+from collections import OrderedDict
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+import scipy.sparse
+import scipy.sparse.linalg as spla
+from jaxtyping import Array, Float, Int
+
+CACHE_SIZE = 4
+REBUILD_FACTOR = 2.0
+REBUILD_SLACK = 30  # about the cost of a set-up, in V-cycle iterations, at 1e5-1e6 DOF (bench_amg.py)
+CHECK_FACTOR = 100.0
+BACKWARD_TOL = {"float64": 1e-13, "float32": 5e-5}  # about 500 eps
+MAX_COARSE = 300  # unknowns on the coarsest level (dense solve)
+SMOOTHER = ("gauss_seidel", {"sweep": "symmetric"})
+CHEBYSHEV_DEGREE = 3
+
+stats = {"setups": 0, "solves": 0, "reused": 0, "iterations": 0, "failed": 0}
+_cache: OrderedDict[tuple, dict] = OrderedDict()
+_lock = threading.Lock()
+
+
+def default_tol(dtype) -> float:
+    """Relative residual that the CG solves stop at: 1e-10 in float64, 1e-5 in float32."""
+    return 1e-10 if jnp.dtype(dtype) == jnp.float64 else 1e-5
+
+
+def clear_cache() -> None:
+    """Forget every hierarchy and zero ``stats`` (benchmarks time cold set-ups this way)."""
+    _cache.clear()
+    stats.update(setups=0, solves=0, reused=0, iterations=0, failed=0)
+
+
+def setup_hierarchy(A, near_null, block: int):
+    """pyamg smoothed-aggregation hierarchy of the SPD matrix ``A`` (scipy sparse).
+
+    Aggregation and the energy-minimising prolongator smoothing work on ``block x block``
+    nodes (``block`` must divide ``n``) with ``near_null`` ``(n, k)`` as the modes to
+    keep; afterwards every level is converted to CSR and smoothed point-wise by
+    ``SMOOTHER``."""
+    import pyamg
+    from pyamg.relaxation.smoothing import change_smoothers
+
+    A = scipy.sparse.csr_matrix(A)
+    matrix = A.tobsr(blocksize=(block, block)) if block > 1 else A
+    B = np.asarray(near_null, dtype=A.dtype) if near_null is not None else np.ones((A.shape[0], 1), dtype=A.dtype)
+    ml = pyamg.smoothed_aggregation_solver(matrix, B=B, symmetry="symmetric", smooth="energy",
+                                           max_coarse=MAX_COARSE, coarse_solver="splu", keep=False)
+    for level in ml.levels:
+        level.A = level.A.tocsr()
+        if hasattr(level, "P"):
+            level.P, level.R = level.P.tocsr(), level.R.tocsr()
+    change_smoothers(ml, presmoother=SMOOTHER, postsmoother=SMOOTHER)
+    return ml
+
+
+def _pcg(ml, A, b, tol, maxiter):
+    """``(x, iterations, converged)`` of CG on ``A x = b`` preconditioned by one V-cycle of
+    ``ml``, stopped at the relative residual ``tol`` or at the backward error
+    ``BACKWARD_TOL`` (:func:`stopping_residual`); ``converged`` is the true residual's
+    verdict."""
+    count = [0]
+
+    def step(_):
+        count[0] += 1
+
+    if not np.any(b):
+        return np.zeros_like(b), 0, True
+    M = ml.aspreconditioner(cycle="V")
+    b_norm, abs_A = np.linalg.norm(b), abs(A)
+    stop = stopping_residual(b_norm, np.linalg.norm(abs_A @ np.abs(M @ b)), tol, BACKWARD_TOL["float64"])
+    if not np.isfinite(stop):  # the coarse solve met a singular matrix
+        return np.full_like(b, np.nan), 0, False
+    x, _ = spla.cg(A, b, rtol=0.0, atol=stop, maxiter=maxiter, M=M, callback=step)
+    verdict = stopping_residual(b_norm, np.linalg.norm(abs_A @ np.abs(x)), tol, BACKWARD_TOL["float64"])
+    return x, count[0], bool(np.linalg.norm(b - A @ x) <= CHECK_FACTOR * verdict)
+
+
+def stopping_residual(b_norm, ax_norm, tol, backward, xp=np):
+    """The residual norm a solve may stop at: ``tol ||b||``, or the backward error
+    ``backward (||b|| + || |A| |x| ||)`` where that is larger (an ill-conditioned system,
+    a stiff penalty: ``||b - A x|| / ||b||`` cannot fall much below ``eps cond(A)``,
+    however exact the answer), but never above ``sqrt(tol) ||b||``. CG stops at it with
+    ``|x|`` estimated by one V-cycle; the verdict uses the answer's own ``|x|``, so that a
+    preconditioner blown up by a singular matrix cannot pass a zero answer."""
+    return xp.minimum(xp.maximum(tol * b_norm, backward * (b_norm + ax_norm)), tol**0.5 * b_norm)
+
+
+def _entry(n, rows, cols):
+    """The cached CSR layout (and hierarchy, once set up) of this sparsity pattern."""
+    key = (n, rows.size, hash(rows.tobytes()), hash(cols.tobytes()))
+    entry = _cache.get(key)
+    if entry is None:
+        order = np.lexsort((cols, rows))
+        indptr = np.searchsorted(rows[order], np.arange(n + 1)).astype(np.int32)
+        entry = {"order": order, "indptr": indptr, "indices": cols[order].astype(np.int32), "ml": None}
+        _cache[key] = entry
+        while len(_cache) > CACHE_SIZE:
+            _cache.popitem(last=False)
+    _cache.move_to_end(key)
+    return entry
+
+
+def _solve_one(rows, cols, values, near_null, b, block, tol, maxiter):
+    """Host solve of one system: reuse the pattern's hierarchy while it serves, else set
+    up anew (module docstring); NaN where even a fresh hierarchy does not converge."""
+    n = b.shape[0]
+    entry = _entry(n, rows, cols)
+    A = scipy.sparse.csr_matrix((values[entry["order"]], entry["indices"], entry["indptr"]), shape=(n, n))
+    maxiter = maxiter or max(200, n // 10)
+    stats["solves"] += 1
+    if entry["ml"] is not None:
+        budget = min(entry["budget"], maxiter)
+        x, its, converged = _pcg(entry["ml"], A, b, tol, budget)
+        if converged and its < budget:
+            stats.update(reused=stats["reused"] + 1, iterations=its)
+            return x
+    entry["ml"] = setup_hierarchy(A, near_null, block)
+    stats["setups"] += 1
+    x, its, converged = _pcg(entry["ml"], A, b, tol, maxiter)
+    entry["budget"] = int(REBUILD_FACTOR * its) + REBUILD_SLACK
+    stats["iterations"] = its
+    if not converged:
+        stats["failed"] += 1
+        return np.full_like(b, np.nan)
+    return x
+
+
+def _host_solve(block, tol, maxiter, rows, cols, values, near_null, rhs):
+    """Host side of :func:`amg_solve`; under ``vmap`` (``expand_dims``) the arguments carry
+    leading batch axes, solved one member at a time."""
+    rows, cols, rhs = np.asarray(rows), np.asarray(cols), np.asarray(rhs)
+    values, near_null = np.asarray(values, dtype=np.float64), np.asarray(near_null, dtype=np.float64)
+    with _lock:
+        lead = np.broadcast_shapes(rows.shape[:-1], cols.shape[:-1], values.shape[:-1], near_null.shape[:-2],
+                                   rhs.shape[:-1])
+        flat = [np.broadcast_to(a, lead + a.shape[-1:]).reshape(-1, a.shape[-1]) for a in (rows, cols, values, rhs)]
+        modes = np.broadcast_to(near_null, lead + near_null.shape[-2:]).reshape((-1,) + near_null.shape[-2:])
+        x = [_solve_one(r, c, v, m, np.asarray(b, dtype=np.float64), block, tol, maxiter)
+             for r, c, v, m, b in zip(*flat[:3], modes, flat[3])]
+        return np.stack(x).reshape(lead + rhs.shape[-1:]).astype(rhs.dtype)
+
+
+def amg_solve(pattern, values: Float[Array, " nnz"], rhs: Float[Array, " n"], tol: float | None = None,
+              maxiter: int | None = None) -> Float[Array, " n"]:
+    """``x = K^{-1} rhs`` by AMG-preconditioned CG on the host (module docstring)."""
+    tol = default_tol(values.dtype) if tol is None else float(tol)
+    near_null = pattern.near_null if pattern.near_null is not None else jnp.ones((pattern.n, 1), values.dtype)
+    host = functools.partial(_host_solve, pattern.block if pattern.near_null is not None else 1, tol, maxiter)
+
+    def solve(_, b):
+        return jax.pure_callback(host, jax.ShapeDtypeStruct(b.shape, b.dtype), pattern.rows, pattern.cols,
+                                 values, near_null, b, vmap_method="expand_dims")
+
+    return jax.lax.custom_linear_solve(lambda v: pattern.matvec(values, v), rhs, solve, symmetric=True)
+
+
+class AMGLevel(eqx.Module):
+    """One level below the finest of the device hierarchy: the prolongator ``P`` from
+    this level to the one above (COO, ``(n_above, n)``), this level's operator ``A``
+    (COO), the inverse of its diagonal and the Chebyshev interval's upper end
+    ``lmax`` of ``D^-1 A``."""
+
+    p_rows: Int[Array, " np"]
+    p_cols: Int[Array, " np"]
+    p_vals: Float[Array, " np"]
+    a_rows: Int[Array, " na"]
+    a_cols: Int[Array, " na"]
+    a_vals: Float[Array, " na"]
+    inv_diag: Float[Array, " n"]
+    lmax: Float[Array, ""]
+    n: int = eqx.field(static=True)
+    n_above: int = eqx.field(static=True)
+
+    def prolong(self, e):
+        return jax.ops.segment_sum(self.p_vals * e[self.p_cols], self.p_rows, num_segments=self.n_above)
+
+    def restrict(self, r):
+        return jax.ops.segment_sum(self.p_vals * r[self.p_rows], self.p_cols, num_segments=self.n)
+
+    def matvec(self, x):
+        return jax.ops.segment_sum(self.a_vals * x[self.a_cols], self.a_rows, num_segments=self.n)
+
+
+class AMGHierarchy(eqx.Module):
+    """The device-side hierarchy (module docstring): ``levels`` below the finest, the
+    finest level's ``lmax`` (its operator and diagonal are the current matrix's) and the
+    pseudo-inverse of the coarsest operator."""
+
+    levels: tuple[AMGLevel, ...]
+    fine_lmax: Float[Array, ""]
+    coarse_inverse: Float[Array, "nc nc"]
+
+
+def _lmax(A) -> float:
+    """Largest eigenvalue of ``D^-1 A`` (a few Lanczos steps; 10 % margin added)."""
+    d = 1.0 / np.sqrt(np.abs(A.diagonal()))
+    S = scipy.sparse.diags(d) @ A @ scipy.sparse.diags(d)
+    if S.shape[0] <= 50:
+        return 1.1 * float(np.linalg.eigvalsh(S.toarray())[-1])
+    return 1.1 * float(spla.eigsh(S, k=1, which="LA", tol=1e-2, return_eigenvectors=False)[0])
+
+
+def device_hierarchy(A, near_null, block: int, dtype=jnp.float64) -> AMGHierarchy:
+    """:class:`AMGHierarchy` of the SPD matrix ``A`` (host set-up by :func:`setup_hierarchy`)."""
+    ml = setup_hierarchy(A, near_null, block)
+    levels = []
+    for above, level in zip(ml.levels[:-1], ml.levels[1:]):
+        P, Ac = above.P.tocoo(), level.A.tocoo()
+        levels.append(AMGLevel(
+            p_rows=jnp.asarray(P.row, jnp.int32), p_cols=jnp.asarray(P.col, jnp.int32),
+            p_vals=jnp.asarray(P.data, dtype), a_rows=jnp.asarray(Ac.row, jnp.int32),
+            a_cols=jnp.asarray(Ac.col, jnp.int32), a_vals=jnp.asarray(Ac.data, dtype),
+            inv_diag=jnp.asarray(1.0 / level.A.diagonal(), dtype), lmax=jnp.asarray(_lmax(level.A), dtype),
+            n=int(level.A.shape[0]), n_above=int(above.A.shape[0])))
+    coarse = ml.levels[-1].A.toarray()
+    return AMGHierarchy(levels=tuple(levels), fine_lmax=jnp.asarray(_lmax(ml.levels[0].A), dtype),
+                        coarse_inverse=jnp.asarray(np.linalg.pinv(coarse, hermitian=True), dtype))
+
+
+def chebyshev(matvec, inv_diag, lmax, b, x, degree: int = CHEBYSHEV_DEGREE):
+    """``degree`` steps of Chebyshev iteration on ``D^-1 A x = D^-1 b`` from ``x`` over
+    the interval ``[lmax / 30, lmax]`` (Saad, *Iterative Methods*, alg. 12.1): a
+    symmetric smoother that needs no sequential sweep."""
+    lo, hi = lmax / 30.0, lmax
+    theta, delta = (hi + lo) / 2.0, (hi - lo) / 2.0
+    sigma = theta / delta
+    rho = 1.0 / sigma
+    r = inv_diag * (b - matvec(x))
+    d = r / theta
+    for _ in range(degree):
+        x = x + d
+        r = r - inv_diag * matvec(d)
+        rho_next = 1.0 / (2.0 * sigma - rho)
+        d = rho_next * rho * d + 2.0 * rho_next / delta * r
+        rho = rho_next
+    return x
+
+
+def v_cycle(hierarchy: AMGHierarchy, matvec, inv_diag, r):
+    """One symmetric V-cycle (Chebyshev pre- and post-smoothing, Galerkin coarse levels,
+    dense coarse solve) applied to the residual ``r`` of the finest operator ``matvec``."""
+    ops = [(matvec, inv_diag, hierarchy.fine_lmax)] + [(lv.matvec, lv.inv_diag, lv.lmax) for lv in hierarchy.levels]
+
+    def cycle(level, b):
+        A, D, lmax = ops[level]
+        if level == len(ops) - 1:
+            return hierarchy.coarse_inverse @ b
+        x = chebyshev(A, D, lmax, b, jnp.zeros_like(b))
+        below = hierarchy.levels[level]
+        x = x + below.prolong(cycle(level + 1, below.restrict(b - A(x))))
+        return chebyshev(A, D, lmax, b, x)
+
+    return cycle(0, r)
+
+
+def amg_jax_solve(pattern, values, rhs, tol: float | None = None, maxiter: int | None = None):
+    """``x = K^{-1} rhs`` by CG preconditioned with the JAX V-cycle of ``pattern.hierarchy``
+    (module docstring); NaN where the true residual misses ``CHECK_FACTOR`` times the
+    stopping residual (:func:`stopping_residual`)."""
+    from ..errors import InvalidParameterError
+
+    if pattern.hierarchy is None:
+        raise InvalidParameterError("method 'amg_jax' needs a hierarchy on the system: system = attach_amg(system, params)")
+    tol = default_tol(values.dtype) if tol is None else float(tol)
+    inv_diag = 1.0 / pattern.diagonal(values)
+
+    def matvec(v):
+        return pattern.matvec(values, v)
+
+    def precondition(r):
+        return v_cycle(pattern.hierarchy, matvec, inv_diag, r)
+
+    backward = BACKWARD_TOL[jnp.dtype(values.dtype).name]
+
+    def stop_at(x):
+        ax_norm = jnp.linalg.norm(pattern.matvec(jnp.abs(values), jnp.abs(x)))
+        return stopping_residual(jnp.linalg.norm(rhs), ax_norm, tol, backward, jnp)
+
+    stop = jax.lax.stop_gradient(stop_at(precondition(rhs)))
+    x, _ = jax.scipy.sparse.linalg.cg(matvec, rhs, tol=0.0, atol=stop, maxiter=maxiter or max(200, pattern.n // 10),
+                                      M=precondition)
+    verdict = jax.lax.stop_gradient(jnp.linalg.norm(rhs - matvec(x)) <= CHECK_FACTOR * stop_at(x))
+    return jnp.where(verdict, x, jnp.nan)
+
+
+def attach_amg(system, params):
+    """``system`` with the device hierarchy (:class:`AMGHierarchy`) of its reduced
+    stiffness under ``params`` on its pattern, for ``method="amg_jax"``. SPFC and FHEM
+    systems with symmetric matrices; set up on the host from concrete ``params`` once,
+    reused by every solve of that system (other stiffnesses included)."""
+    from .static import reduce_to_free
+
+    values = reduce_to_free(system.pattern, system_matrix(system, params), system.free)
+    pattern = system.pattern
+    A = pattern.to_scipy(values)
+    hierarchy = device_hierarchy(A, None if pattern.near_null is None else np.asarray(pattern.near_null),
+                                 pattern.block if pattern.near_null is not None else 1, values.dtype)
+    return eqx.tree_at(lambda s: s.pattern.hierarchy, system, hierarchy, is_leaf=lambda x: x is None)
+
+
+def system_matrix(system, params):
+    """The scaled stiffness values of an SPFC or FHEM system on its pattern (before the
+    supports are reduced out), exactly those its static solve assembles."""
+    from ..models.spfc import SPFCSystem
+    from .fhem_static import fhem_matrix
+    from .static import scaled_problem
+
+    if isinstance(system, SPFCSystem):
+        return scaled_problem(system, params).values
+    return fhem_matrix(system, params)

@@ -1,0 +1,179 @@
+"""Algebraic multigrid (``method="amg"`` on the host, ``"amg_jax"`` in JAX) against CHOLMOD.
+
+Exactness: the AMG answer equals the direct one to the tolerance its residual check
+stands for (measured below), gradients match central differences and the CHOLMOD
+adjoint, ``vmap`` equals a loop; robustness: ill-conditioned and nearly broken
+assemblies either converge or come back as NaN / SingularAssemblyError, never as a
+quiet wrong answer.
+"""
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+from cantilever import fhem_cantilever
+from helpers import central_difference, compression, lattice_with_platens, random_with_platens, relative_error
+
+import jaxdem as jd
+from jaxdem.errors import InvalidParameterError, SingularAssemblyError
+from jaxdem.models.fhem import fhem_params
+from jaxdem.solve import amg, linear, solve, solve_static
+from jaxdem.solve.fhem_static import solve_fhem, solve_fhem_static
+
+solve_jit = jax.jit(solve_static, static_argnames="method")
+
+
+@pytest.fixture(autouse=True)
+def fresh_hierarchies():
+    amg.clear_cache()
+    yield
+
+
+@pytest.mark.parametrize("rotations", [True, False])
+@pytest.mark.parametrize("method", ["amg", "amg_jax"])
+def test_amg_equals_cholmod_on_a_random_packing(rotations, method):
+    _, _, system = random_with_platens(150, 6, rotations=rotations)
+    params = compression(system, kn=1e9, kt=3e8)
+    ref = solve_jit(system, params, method="cholesky")
+    if method == "amg_jax":
+        system = amg.attach_amg(system, params)
+    sol = solve_jit(system, params, method=method)
+    # tol 1e-10 on the relative residual; measured 2e-10 (amg) and 3e-10 (amg_jax) on the displacements
+    assert relative_error(sol.displacement, ref.displacement) < 3e-9
+    assert float(sol.residual) < 1e-9
+    assert relative_error(sol.contact_force, ref.contact_force) < 3e-9
+
+
+def test_amg_serves_symmetric_fhem_cells():
+    system, params, gauge = fhem_cantilever(2, "trefftz")
+    ref = solve_fhem_static(system, params, "cholesky")
+    sol = solve_fhem(system, params, "amg")
+    # the penalty makes cond ~1e10: CG stops at the backward error 1e-13 (FHEM's own
+    # residual 1e-16); the displacements differ by 7e-8 (amg) from CHOLMOD's
+    assert float(sol.residual) < 1e-14
+    assert relative_error(sol.displacement, ref.displacement) < 1e-6
+    attached = amg.attach_amg(system, params)
+    sol = jax.jit(solve_fhem_static, static_argnums=2)(attached, params, "amg_jax")
+    assert float(sol.residual) < 1e-14
+    assert relative_error(sol.displacement, ref.displacement) < 1e-6
+
+
+@pytest.mark.parametrize("method", ["amg", "amg_jax"])
+def test_gradient_matches_central_differences_and_the_cholmod_adjoint(method):
+    _, _, system = lattice_with_platens(6, 5)
+    params = compression(system, kn=2.0, kt=0.7)
+    if method == "amg_jax":
+        system = amg.attach_amg(system, params)
+    w = jnp.linspace(-1.0, 1.0, system.n_dof).reshape(system.n_bodies, system.dpb)
+
+    def gauge(theta, m=method):
+        p = jd.spfc_params(system, theta[0], theta[1], prescribed=params.prescribed)
+        return jnp.sum(w * solve_static(system, p, m).displacement)
+
+    theta = jnp.array([2.0, 0.7])
+    g = jax.jit(jax.grad(gauge))(theta)
+    fd = central_difference(jax.jit(gauge), np.asarray(theta), 1e-4)
+    assert relative_error(g, fd) < 1e-6  # measured 2e-9 (differences at step 1e-4)
+    ref = jax.grad(lambda t: gauge(t, "cholesky"))(theta)
+    assert relative_error(g, ref) < 1e-8  # measured 1e-10
+
+
+def test_vmap_over_stiffness_fields_equals_a_loop_on_one_hierarchy():
+    _, _, system = random_with_platens(120, 3)
+    params = compression(system)
+    rng = np.random.default_rng(0)
+    kn = jnp.asarray(rng.uniform(0.5, 1.5, (4, system.n_contacts)))
+    run = jax.jit(jax.vmap(lambda k: solve_static(system, jd.spfc_params(system, k, 0.4, prescribed=params.prescribed),
+                                                   "amg").displacement))
+    batched = run(kn)
+    assert amg.stats["setups"] == 1 and amg.stats["reused"] == 3  # one hierarchy for all four fields
+    for k, u in zip(kn, batched):
+        p = jd.spfc_params(system, k, 0.4, prescribed=params.prescribed)
+        assert relative_error(u, solve_jit(system, p, method="cholesky").displacement) < 3e-9
+
+
+def test_a_changed_stiffness_reuses_the_hierarchy_until_it_stops_serving():
+    """Reuse while PCG needs at most REBUILD_FACTOR x the set-up iterations (+ slack);
+    a k_t / k_n moved by six orders makes the old hierarchy too weak: new set-up."""
+    _, _, system = random_with_platens(150, 8)
+    params = compression(system)
+    solve_jit(system, params, method="amg")
+    first = amg.stats["iterations"]
+    solve_jit(system, compression(system, kn=1.3, kt=0.45), method="amg")
+    assert amg.stats["setups"] == 1 and amg.stats["reused"] == 1
+    assert amg.stats["iterations"] <= amg.REBUILD_FACTOR * first + amg.REBUILD_SLACK
+    stiff = compression(system, kn=1.0, kt=1e-6)
+    sol = solve_jit(system, stiff, method="amg")
+    ref = solve_jit(system, stiff, method="cholesky")
+    assert amg.stats["setups"] == 2
+    assert relative_error(sol.displacement, ref.displacement) < 1e-6
+
+
+@pytest.mark.parametrize("ratio", [1e-6, 1e6])
+def test_extreme_stiffness_ratios_converge_or_say_so(ratio):
+    _, _, system = random_with_platens(120, 4)
+    params = compression(system, kn=1.0, kt=ratio)
+    ref = solve_jit(system, params, method="cholesky")
+    try:
+        sol = solve(system, params, method="amg")
+    except SingularAssemblyError as err:  # the honest outcome when it does not converge
+        assert "Krylov solver did not converge" in str(err)
+        return
+    # measured: both ratios converge; the displacement error is 1e-7 at 1e-6 (cond ~1e9) and 1e-9 at 1e6
+    assert relative_error(sol.displacement, ref.displacement) < 1e-5
+
+
+def test_a_nearly_broken_assembly_is_solved_or_refused():
+    """90 % of the bonds at 1e-9 of their stiffness: the assembly hangs by a thread."""
+    _, _, system = random_with_platens(150, 6)
+    rng = np.random.default_rng(1)
+    kn = np.where(rng.uniform(size=system.n_contacts) < 0.9, 1e-9, 1.0)
+    params = compression(system, kn=kn, kt=0.4 * kn)
+    ref = solve_jit(system, params, method="cholesky")
+    try:
+        sol = solve(system, params, method="amg")
+    except SingularAssemblyError:
+        return
+    assert relative_error(sol.contact_force, ref.contact_force) < 1e-4
+
+
+def test_a_singular_matrix_comes_back_as_nan_not_as_an_answer():
+    _, _, system = lattice_with_platens(5, 4)
+    values = system.pattern.assemble(system.stiffness_blocks(jnp.ones((system.n_contacts, 2))))  # no supports
+    x = linear.linear_solve(system.pattern, values, jnp.ones(system.n_dof), "amg")
+    assert np.isnan(np.asarray(x)).all() and amg.stats["failed"] == 1
+
+
+def test_penalty_fhem_at_the_largest_penalty_is_exact_or_refused():
+    system, params, _ = fhem_cantilever(2, "trefftz")
+    stiff = fhem_params(system, params.E, params.nu, alpha=1e6, load=params.load)
+    ref = solve_fhem_static(system, stiff, "cholesky")
+    try:
+        sol = solve_fhem(system, stiff, "amg")
+    except SingularAssemblyError:
+        return
+    assert relative_error(sol.displacement, ref.displacement) < 1e-6  # measured 2e-9
+
+
+def test_auto_picks_amg_above_its_size(monkeypatch):
+    _, _, system = lattice_with_platens(6, 5)
+    assert linear.default_method(True, system.pattern) == "cholesky"
+    monkeypatch.setattr(linear, "AMG_MIN_DOF", 10)
+    assert linear.default_method(True, system.pattern) == "amg"
+    assert linear.default_method(False, system.pattern) == "direct"
+
+
+def test_amg_jax_without_a_hierarchy_is_refused():
+    _, _, system = lattice_with_platens(4, 3)
+    with pytest.raises(InvalidParameterError, match="attach_amg"):
+        solve_static(system, compression(system), "amg_jax")
+
+
+def test_float32_solves_to_its_tolerance():
+    _, topo, _ = random_with_platens(120, 3)
+    ref_system = jd.spfc_system(topo)
+    system = jd.spfc_system(topo, dtype=jnp.float32)
+    ref = solve_jit(ref_system, compression(ref_system), method="cholesky")
+    sol = solve_jit(system, compression(system), method="amg")
+    assert sol.displacement.dtype == jnp.float32
+    assert relative_error(sol.displacement, ref.displacement) < 1e-4  # measured 2e-6
