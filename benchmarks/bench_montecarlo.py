@@ -91,7 +91,7 @@ def main():
     realise, shared = strength_realisation(spec, BONDS["kn"], BONDS["kt"], *dists, BONDS["tan_phi"])
     jax.block_until_ready(shared)
     info["flexibility_s"] = time.perf_counter() - t0
-    info["flexibility_bytes"] = int(shared[0].nbytes)
+    info["flexibility_bytes"] = int(shared[-1].nbytes)
     print(f"{packing.n} disks, {spec.system.n_dof} DOFs; flexibility {info['flexibility_s']:.1f} s, "
           f"{info['flexibility_bytes'] / 1e6:.0f} MB")
 
@@ -116,12 +116,14 @@ def main():
                           str(args.chunk)], env=env, capture_output=True, text=True, check=True).stdout
     rows.append(json.loads(out.strip().splitlines()[-1]))
 
-    sparse, _ = strength_realisation(spec, BONDS["kn"], BONDS["kt"], *dists, BONDS["tan_phi"], solver="low_rank")
-    rows.append(study_row("vmap, back-substitutions", run_study(sparse, args.n, chunk=args.chunk, progress=False)))
+    sparse, on = strength_realisation(spec, BONDS["kn"], BONDS["kt"], *dists, BONDS["tan_phi"], solver="low_rank")
+    rows.append(study_row("vmap, back-substitutions", run_study(sparse, args.n, chunk=args.chunk, shared=on,
+                                                                progress=False)))
 
-    refactor, _ = strength_realisation(spec, BONDS["kn"], BONDS["kt"], *dists, BONDS["tan_phi"], solver="refactor")
+    refactor, on = strength_realisation(spec, BONDS["kn"], BONDS["kt"], *dists, BONDS["tan_phi"], solver="refactor")
     few = max(2, args.n // 16)
-    rows.append(study_row("reference: refactor every break", run_study(refactor, few, chunk=1, progress=False)))
+    rows.append(study_row("reference: refactor every break", run_study(refactor, few, chunk=1, shared=on,
+                                                                       progress=False)))
 
     packings = [jd.geometry.random_disc(args.ensemble_disks, seed=s, bond_gap=0.15) for s in range(args.n // 4)]
     while True:
@@ -130,9 +132,10 @@ def main():
             break
         except jd.errors.JaxdemError as exc:  # "packing i: ..."
             packings.pop(int(str(exc).split(":")[0].split()[-1]))
+    per_packing, on = ensemble_realisation(BONDS["kn"], BONDS["kt"], *dists, BONDS["tan_phi"])
     rows.append(study_row("random packing per realisation (vmap)", run_study(
-        ensemble_realisation(BONDS["kn"], BONDS["kt"], *dists, BONDS["tan_phi"]), len(packings), chunk=args.chunk,
-        batched=(ensemble,), progress=False), note=f"{int(np.mean([p.n for p in packings]))} disks on average"))
+        per_packing, len(packings), chunk=args.chunk, batched=(ensemble,), shared=on, progress=False),
+        note=f"{int(np.mean([p.n for p in packings]))} disks on average"))
 
     print(f"{'mode':>40} {'compile s':>9} {'real/s':>8} {'MB/real':>8} {'bracketed':>9}")
     for r in rows:

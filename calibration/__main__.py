@@ -8,8 +8,12 @@ killed run continue with ``--resume``.
 an FHEM scaled model; a killed run resumes each stage from its checkpoint in ``DIR``.
 
 ``python -m calibration study --out DIR [--specimen tension|brazilian] [--sizes 6,10,16,24]
-[--modulus M] [--n N] [--devices all]``: the Monte Carlo size-effect study
-(:mod:`calibration.size_effect`); a killed study resumes from ``DIR/store``.
+[--modulus M] [--n N] [--devices all] [--scheduler tcp://HOST:8786]``: the Monte Carlo
+size-effect study (:mod:`calibration.size_effect`), on a Dask cluster with
+``--scheduler``; a killed study resumes from ``DIR/store``.
+
+Every command keeps its compiled programs on disk (:mod:`jaxdem.compile_cache`) unless
+``python -m calibration --no-compile-cache COMMAND ...`` is given.
 
 ``python -m calibration rve --out DIR [--small]``: the representative-size study
 (:mod:`calibration.rve`): E, nu, UCS and BTS of the main job's material against specimen
@@ -26,6 +30,8 @@ from pathlib import Path
 def main(argv=None) -> int:
     """The command line (module docstring); returns the exit status."""
     parser = argparse.ArgumentParser(prog="python -m calibration", description=__doc__.split("\n")[0])
+    parser.add_argument("--no-compile-cache", action="store_true",
+                        help="do not keep compiled programs on disk (jaxdem.compile_cache)")
     sub = parser.add_subparsers(dest="command", required=True)
     run = sub.add_parser("fit", help="fit the parameters of a configuration to its lab data")
     run.add_argument("config", type=Path)
@@ -47,10 +53,15 @@ def main(argv=None) -> int:
     study.add_argument("--correlation", type=float, default=None, help="correlation length of the strength field")
     study.add_argument("--devices", choices=("one", "all"), default="one",
                        help="shard the realisations over all JAX devices")
+    study.add_argument("--scheduler", default=None,
+                       help="run the chunks on a Dask cluster: its scheduler's address (tcp://HOST:8786)")
     rve = sub.add_parser("rve", help="E, nu, UCS and BTS against specimen size over packings (representative sizes)")
     rve.add_argument("--out", type=Path, default=Path("out/rve"))
     rve.add_argument("--small", action="store_true", help="two sizes per property, two packings (as in the tests)")
     args = parser.parse_args(argv)
+    from jaxdem import compile_cache
+
+    compile_cache.enable(args.no_compile_cache)
     if args.command == "rve":
         return _rve(args)
     if args.command == "demo":
@@ -118,7 +129,12 @@ def _study(args) -> int:
                        modulus=args.modulus, n=args.n, seed=args.seed, chunk=args.chunk, steps=args.steps,
                        correlation_length=args.correlation)
     try:
-        run_size_effect(setup, args.out, devices="all" if args.devices == "all" else None)
+        client = None
+        if args.scheduler:
+            from jaxdem.study_dask import connect
+
+            client = connect(args.scheduler)
+        run_size_effect(setup, args.out, devices="all" if args.devices == "all" else None, client=client)
     except JaxdemError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2

@@ -54,9 +54,10 @@ class StudySetup:
         raise ValueError(f"unknown specimen {self.specimen!r}; use 'tension' or 'brazilian'")
 
 
-def run_size_effect(setup: StudySetup, out: Path, devices=None, progress: bool = True) -> dict:
+def run_size_effect(setup: StudySetup, out: Path, devices=None, progress: bool = True, client=None) -> dict:
     """Run the study of ``setup``, write the outputs of the module docstring to ``out`` and
-    return the ``size_effect.json`` content."""
+    return the ``size_effect.json`` content. ``client``: a Dask client or scheduler
+    address to run the chunks on (:func:`jaxdem.montecarlo.run_study`)."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     rows, samples = [], {}
@@ -70,7 +71,7 @@ def run_size_effect(setup: StudySetup, out: Path, devices=None, progress: bool =
             fingerprint = json.dumps({**asdict(setup), "size": size, "modulus": m, "n": n}, sort_keys=True, default=str)
             result = run_study(realise, n, seed=setup.seed, chunk=setup.chunk, shared=shared, devices=devices,
                                store=out / "store" / f"size_{size}_m_{m}", fingerprint=fingerprint,
-                               progress=progress, description=f"size {size}, m = {m}")
+                               progress=progress, description=f"size {size}, m = {m}", client=client)
             v = result.values
             if m == np.inf:
                 row["deterministic"] = float(v["strength"][0])

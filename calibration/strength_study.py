@@ -31,6 +31,8 @@ exponent.
 
 from __future__ import annotations
 
+import functools
+
 import equinox as eqx
 import jax
 import jax.numpy as jnp
@@ -263,7 +265,9 @@ DENSE_DOF_LIMIT = 11_000  # "auto" shares a dense flexibility matrix up to this 
 def strength_realisation(specimen: BrittleSpecimen, kn, kt, tensile, cohesion, tan_phi,
                          correlation_length: float | None = None, solver: str = "auto"):
     """``(realise, shared)`` for :func:`jaxdem.montecarlo.run_study`: ``realise(key,
-    *shared)`` returns the measures of the module docstring.
+    *shared)`` returns the measures of the module docstring (:func:`strength_measures`;
+    ``shared`` holds the specimen, the stiffnesses, the distributions, the correlation and,
+    with ``"dense"``, the flexibility matrix).
 
     ``tensile`` and ``cohesion`` are numbers or distributions
     (:class:`~jaxdem.random_fields.Weibull`, :class:`~jaxdem.random_fields.LogNormal`),
@@ -283,25 +287,33 @@ def strength_realisation(specimen: BrittleSpecimen, kn, kt, tensile, cohesion, t
     correlated = None if correlation_length is None else CorrelatedNormal(
         np.asarray(specimen.points), correlation_length)
 
-    def realise(key, *flexibility):
-        t, c = _strengths(key, specimen, tensile, cohesion, correlated)
-        update = "refactor" if solver == "refactor" else "low_rank"
-        return specimen.measures(specimen.run(kn, kt, t, c, tan_phi, *flexibility, update=update))
+    realise = functools.partial(strength_measures, "refactor" if solver == "refactor" else "low_rank")
+    shared = (specimen, kn, kt, tensile, cohesion, tan_phi, correlated)
+    return realise, shared + ((specimen.flexibility(kn, kt),) if solver == "dense" else ())
 
-    return realise, ((specimen.flexibility(kn, kt),) if solver == "dense" else ())
+
+def strength_measures(update, key, specimen, kn, kt, tensile, cohesion, tan_phi, correlated, *flexibility):
+    """The measures of one realisation: strengths sampled from ``key``, ``specimen`` run
+    by SLA with ``update``. Everything but ``update`` is an argument of the compiled
+    program, so one compilation serves every specimen, stiffness and distribution of
+    the same shapes (:func:`jaxdem.montecarlo.program`)."""
+    t, c = _strengths(key, specimen, tensile, cohesion, correlated)
+    return specimen.measures(specimen.run(kn, kt, t, c, tan_phi, *flexibility, update=update))
 
 
 def ensemble_realisation(kn, kt, tensile, cohesion, tan_phi, correlation_length: float | None = None):
-    """``realise(key, specimen)`` for :func:`jaxdem.montecarlo.run_study` with the stacked
-    :func:`specimen_ensemble` as its batched input: realisation ``i`` loads packing ``i``
-    with a fresh strength field (arguments as :func:`strength_realisation`; a correlated
-    field is factorised per realisation, at its packing's contact points). Each
-    realisation factorises its own assembly (no shared flexibility)."""
+    """``(realise, shared)`` for :func:`jaxdem.montecarlo.run_study` with the stacked
+    :func:`specimen_ensemble` as its batched input, ``realise(key, specimen, *shared)``:
+    realisation ``i`` loads packing ``i`` with a fresh strength field (arguments as
+    :func:`strength_realisation`; a correlated field is factorised per realisation, at
+    its packing's contact points). Each realisation factorises its own assembly (no
+    shared flexibility)."""
+    return functools.partial(ensemble_measures, correlation_length), (kn, kt, tensile, cohesion, tan_phi)
 
-    def realise(key, specimen):
-        correlated = None if correlation_length is None else CorrelatedNormal(
-            specimen.points, correlation_length, specimen.system.mask > 0)
-        t, c = _strengths(key, specimen, tensile, cohesion, correlated)
-        return specimen.measures(specimen.run(kn, kt, t, c, tan_phi))
 
-    return realise
+def ensemble_measures(correlation_length, key, specimen, kn, kt, tensile, cohesion, tan_phi):
+    """The measures of realisation ``key`` on its own packing ``specimen``."""
+    correlated = None if correlation_length is None else CorrelatedNormal(
+        specimen.points, correlation_length, specimen.system.mask > 0)
+    t, c = _strengths(key, specimen, tensile, cohesion, correlated)
+    return specimen.measures(specimen.run(kn, kt, t, c, tan_phi))

@@ -82,6 +82,8 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="jaxdem", description="Differentiable static DEM in JAX: the static "
                                      "particle flow code (SPFC) and the free hexagon element method (FHEM).",
                                      epilog=SCENE_HELP, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--no-compile-cache", action="store_true",
+                        help="do not keep compiled programs on disk (jaxdem.compile_cache)")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for name, text in (("run", "run a scene file (either model; linear solve or incremental run with laws)"),
                        ("solve", "the same as run")):
@@ -90,7 +92,7 @@ def main(argv=None) -> int:
         p.add_argument("scene", type=Path, help="the scene file (TOML)")
         p.add_argument("--out", type=Path, required=True, help="output folder (a rerun resumes an interrupted "
                        "incremental run from its checkpoint.npz)")
-        p.add_argument("--method", choices=["auto", "direct", "cholesky", "cg"],
+        p.add_argument("--method", choices=["auto", "direct", "cholesky", "cg", "amg", "amg_jax"],
                        help="override the scene's linear solver")
         p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p_plot = sub.add_parser("plot", help="redraw the figures of a run or report folder",
@@ -110,8 +112,10 @@ def main(argv=None) -> int:
     p_demo = sub.add_parser("demo", help="run the shipped example (random packing between platens)")
     p_demo.add_argument("--out", type=Path, default=Path("out/demo"), help="output folder (default out/demo)")
     args = parser.parse_args(argv)
-
+    from . import compile_cache
     from .errors import JaxdemError
+
+    compile_cache.enable(args.no_compile_cache)
 
     try:
         if args.command in ("run", "solve"):

@@ -31,6 +31,18 @@ into the compiled program).
   devices; every one returns the chunks present when it finishes (``missing`` names the
   others), and a last call with ``part=(0, 1)`` loads the complete study without
   computing;
+- **a Dask cluster**: with ``client`` (a ``distributed.Client``, a ``LocalCluster`` or a
+  scheduler address) every chunk is a task on the cluster's workers, results come back
+  to the store as they finish and a killed worker's chunk is redone elsewhere
+  (:mod:`jaxdem.study_dask`). This replaces ``part=`` wherever a scheduler can run;
+  ``part=`` stays for plain job arrays without one;
+- **compiled once**: the batched program of a ``realise`` is compiled once per process,
+  per input shapes and device (:func:`program`), and reused by every later chunk and
+  every later study with the same ``realise`` and shapes. A ``realise`` that is a
+  ``functools.partial`` of a module-level function with hashable arguments is
+  recognised by value, any other by identity: pass specimens, stiffnesses and
+  distributions in ``shared`` (arguments of the program), not in a closure (constants
+  baked into it, recompiled for every new closure and folded by XLA at length);
 - **store**: with ``store`` (a directory) every finished chunk is written at once
   (``chunk_000042.npz``, atomically by rename) next to a ``study.json`` manifest of
   ``n``, ``seed``, ``chunk`` and the caller's ``fingerprint`` of the study set-up. A
@@ -45,9 +57,11 @@ pathwise (reparameterised) derivative of the study statistic.
 
 from __future__ import annotations
 
+import functools
 import json
 import os
 import time
+from collections import OrderedDict
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -59,6 +73,8 @@ from jax.sharding import Mesh, NamedSharding, PartitionSpec, SingleDeviceShardin
 from .errors import JaxdemError
 
 AXIS = "realisation"
+PROGRAM_CACHE_SIZE = 16
+_programs: OrderedDict[tuple, object] = OrderedDict()
 
 
 class StudyStoreError(JaxdemError):
@@ -79,7 +95,9 @@ class StudyResult:
     ``memory_bytes``: XLA's temporary plus output memory of one chunk (``None`` where the
     backend does not report it, or nothing was compiled); ``realisations``: the indices
     of the realisations in ``values``; ``missing``: the chunks neither stored nor
-    computed by this ``part``."""
+    computed by this ``part``; ``compiled``: programs compiled by this call (0 when every
+    one came from :func:`program`'s cache; on a cluster, the workers' compile time is in
+    ``compile_s``)."""
 
     values: dict
     compile_s: float
@@ -91,6 +109,7 @@ class StudyResult:
     timings: list = field(default_factory=list)
     realisations: np.ndarray | None = None
     missing: list = field(default_factory=list)
+    compiled: int = 0
 
     @property
     def rate(self) -> float:
@@ -136,21 +155,57 @@ def _devices(devices):
     return jax.local_devices() if devices == "all" else list(devices)
 
 
-def _compile(mapped, devices, width, inputs, shared):
-    """One executable per device, its inputs committed there; ``(programs, seconds,
-    memory of one program)``."""
+def _token(realise):
+    """What identifies ``realise`` in the program cache: a ``functools.partial`` by its
+    function and (hashable) arguments, anything else by identity."""
+    if isinstance(realise, functools.partial):
+        token = ("partial", realise.func, realise.args, tuple(sorted(realise.keywords.items())))
+        try:
+            hash(token)
+            return token
+        except TypeError:
+            pass
+    return realise
+
+
+def _signature(tree):
+    leaves, structure = jax.tree.flatten(tree)
+    return str(structure), tuple((np.shape(a), str(getattr(a, "dtype", type(a)))) for a in leaves)
+
+
+def program(realise, rows, shared, device):
+    """``(executable, compile seconds)`` of ``jit(vmap(realise))`` for ``rows`` (keys and
+    batched inputs of one chunk, leading axis the chunk) and ``shared`` on ``device``:
+    compiled on the first call for these shapes in this process, then taken from the
+    cache (0 seconds)."""
+    key = (_token(realise), _signature(rows), _signature(shared), device)
+    hit = _programs.get(key)
+    if hit is not None:
+        _programs.move_to_end(key)
+        return hit, 0.0
     start = time.perf_counter()
-    programs = []
-    for device in devices:
-        on = SingleDeviceSharding(device)
-        args = jax.tree.map(lambda a: jax.ShapeDtypeStruct((width,) + a.shape[1:], a.dtype, sharding=on), inputs)
-        programs.append(mapped.lower(*args, *[jax.device_put(a, device) for a in shared]).compile())
-    return programs, time.perf_counter() - start, _memory(programs[0])
+    on = SingleDeviceSharding(device)
+    mapped = jax.jit(jax.vmap(realise, in_axes=(0,) * len(rows) + (None,) * len(shared)))
+    args = jax.tree.map(lambda a: jax.ShapeDtypeStruct(a.shape, a.dtype, sharding=on), rows)
+    exe = mapped.lower(*args, *[jax.device_put(a, device) for a in shared]).compile()
+    _programs[key] = exe
+    while len(_programs) > PROGRAM_CACHE_SIZE:
+        _programs.popitem(last=False)
+    return exe, time.perf_counter() - start
+
+
+def _compile(realise, devices, width, inputs, shared):
+    """One executable per device (from :func:`program`); ``(programs, seconds, memory of
+    one program, programs compiled now)``."""
+    rows = jax.tree.map(lambda a: a[:width], inputs)
+    made = [program(realise, rows, shared, device) for device in devices]
+    seconds = sum(s for _, s in made)
+    return [exe for exe, _ in made], seconds, _memory(made[0][0]), sum(s > 0 for _, s in made)
 
 
 def run_study(realise, n: int, seed: int = 0, chunk: int = 32, store=None, fingerprint: str = "",
               devices=None, batched=(), shared=(), part=(0, 1), progress: bool = True,
-              description: str = "realisations") -> StudyResult:
+              description: str = "realisations", client=None) -> StudyResult:
     """Evaluate ``realise(key)`` for ``n`` realisations (module docstring).
 
     **Arguments:**
@@ -163,9 +218,12 @@ def run_study(realise, n: int, seed: int = 0, chunk: int = 32, store=None, finge
       store's manifest, so that a store is never reused for another study.
     - `devices`: ``None`` (default device), ``"all"`` or a list of devices to shard over.
     - `batched`: pytrees with a leading axis of ``n``, sliced per realisation like the keys.
-    - `shared`: arrays passed unbatched to every realisation (replicated on each device).
+    - `shared`: arrays (pytrees) passed unbatched to every realisation (replicated on
+      each device, scattered once to every worker).
     - `part`: ``(i, k)``: compute only the chunks ``i mod k`` (needs a ``store``).
     - `progress`: show a ``tqdm`` bar.
+    - `client`: run the chunks on a Dask cluster (module docstring); ``devices`` must
+      then be ``None`` (each worker uses its own default device).
 
     **Returns:** a :class:`StudyResult`.
     """
@@ -176,6 +234,8 @@ def run_study(realise, n: int, seed: int = 0, chunk: int = 32, store=None, finge
     part_index, parts_count = part
     if parts_count > 1 and store is None:
         raise ValueError("a study split into parts needs a store directory that the parts share")
+    if client is not None and devices is not None:
+        raise ValueError("a study on a Dask cluster runs on the workers' devices; leave devices=None")
     devices = _devices(devices)
     chunk = -(-min(chunk, n) // len(devices)) * len(devices)
     width = chunk // len(devices)  # realisations per device and chunk
@@ -186,8 +246,7 @@ def run_study(realise, n: int, seed: int = 0, chunk: int = 32, store=None, finge
     saver = None if store is None else _Store(store, {"n": n, "seed": seed, "chunk": chunk,
                                                        "fingerprint": fingerprint})
     inputs = (realisation_keys(seed, n),) + batched  # sliced and padded together
-    mapped = jax.jit(jax.vmap(realise, in_axes=(0,) * len(inputs) + (None,) * len(shared)))
-    programs, compile_s, memory = None, 0.0, None
+    programs, compile_s, memory, compiled = None, 0.0, None, 0
     shared_on = [[jax.device_put(a, device) for a in shared] for device in devices]
     sharding = NamedSharding(Mesh(np.array(devices), (AXIS,)), PartitionSpec(AXIS))
 
@@ -202,26 +261,48 @@ def run_study(realise, n: int, seed: int = 0, chunk: int = 32, store=None, finge
 
     n_chunks = -(-n // chunk)
     found, run_s, computed, timings, missing = [], 0.0, 0, [], []
+
+    def bounds(index):
+        return index * chunk, min(n, (index + 1) * chunk)
+
+    def done(index, values, seconds):
+        nonlocal run_s, computed
+        lo, hi = bounds(index)
+        values = {k: np.asarray(v)[: hi - lo] for k, v in values.items()}
+        timings.append(seconds)
+        run_s += seconds
+        computed += hi - lo
+        if saver is not None:
+            saver.save(index, values)
+        found.append((np.arange(lo, hi), values))
+        bar.update(hi - lo)
+
     with tqdm(total=n, desc=description, unit="real", disable=not progress) as bar:
+        todo = {}
         for index in range(n_chunks):
-            lo, hi = index * chunk, min(n, (index + 1) * chunk)
+            lo, hi = bounds(index)
             values = None if saver is None else saver.load(index)
-            if values is None and index % parts_count == part_index:
+            if values is not None:
+                found.append((np.arange(lo, hi), values))
+                bar.update(hi - lo)
+            elif index % parts_count != part_index:
+                missing.append(index)
+                bar.update(hi - lo)
+            elif client is not None:
+                todo[index] = _slice(inputs, lo, hi, chunk)
+            else:
                 if programs is None:
-                    programs, compile_s, memory = _compile(mapped, devices, width, inputs, shared)
+                    programs, compile_s, memory, compiled = _compile(realise, devices, width, inputs, shared)
                 t0 = time.perf_counter()
                 out = jax.block_until_ready(evaluate(lo, hi))
-                values = {k: np.asarray(v)[: hi - lo] for k, v in out.items()}
-                timings.append(time.perf_counter() - t0)
-                run_s += timings[-1]
-                computed += hi - lo
-                if saver is not None:
-                    saver.save(index, values)
-            if values is None:
-                missing.append(index)
-            else:
-                found.append((np.arange(lo, hi), values))
-            bar.update(hi - lo)
+                done(index, out, time.perf_counter() - t0)
+        if todo:
+            from .study_dask import run_chunks
+
+            t0 = time.perf_counter()
+            compile_s, compiled = run_chunks(client, realise, shared, todo, done)
+            run_s = time.perf_counter() - t0 - compile_s  # chunks ran side by side: wall time
+    found.sort(key=lambda item: item[0][0])
     if saver is not None and missing:  # other parts may have finished meanwhile
         late = [(i, saver.load(i)) for i in missing]
         found += [(np.arange(i * chunk, min(n, (i + 1) * chunk)), v) for i, v in late if v is not None]
@@ -229,7 +310,8 @@ def run_study(realise, n: int, seed: int = 0, chunk: int = 32, store=None, finge
         found.sort(key=lambda item: item[0][0])
     stacked = {} if not found else {k: np.concatenate([v[k] for _, v in found]) for k in found[0][1]}
     index = np.concatenate([i for i, _ in found]) if found else np.zeros(0, dtype=int)
-    return StudyResult(stacked, compile_s, run_s, computed, chunk, len(devices), memory, timings, index, missing)
+    return StudyResult(stacked, compile_s, run_s, computed, chunk, len(devices), memory, timings, index, missing,
+                       compiled)
 
 
 def _slice(inputs, lo, hi, size):

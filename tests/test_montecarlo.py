@@ -219,9 +219,9 @@ def test_gradient_of_the_mean_bts_matches_central_differences():
     keys = realisation_keys(0, 16)
 
     def one(theta, key):
-        realise, _ = strength_realisation(spec, 1.0, 0.25, Weibull(theta[0], theta[1]), 2.0 * theta[1], 0.5,
-                                          solver="low_rank")
-        return realise(key, flex)["strength"]
+        realise, shared = strength_realisation(spec, 1.0, 0.25, Weibull(theta[0], theta[1]), 2.0 * theta[1], 0.5,
+                                               solver="low_rank")
+        return realise(key, *shared, flex)["strength"]
 
     mean = jax.jit(lambda th: study_mean(one, th, keys, chunk=8))
     theta = jnp.array([6.0, 1.0])
@@ -359,15 +359,15 @@ def test_random_packing_ensemble_runs_in_one_compiled_study():
     ensemble = specimen_ensemble(packings, "brazilian", bond_gap=0.15, steps=24)
     assert ensemble.system.pattern.rows.shape[0] == 6
     dists = (Weibull(8.0, 1.0), Weibull(8.0, 2.0))
-    v = run_study(ensemble_realisation(1.0, 0.25, *dists, 0.5), 6, chunk=3, batched=(ensemble,),
-                  progress=False).values
+    realise, shared = ensemble_realisation(1.0, 0.25, *dists, 0.5)
+    v = run_study(realise, 6, chunk=3, batched=(ensemble,), shared=shared, progress=False).values
     assert np.all(np.isfinite(v["strength"])) and np.all(v["bracketed"])
-    alone, _ = strength_realisation(brazilian_specimen(packings[3], bond_gap=0.15, steps=24), 1.0, 0.25, *dists, 0.5,
-                                    solver="low_rank")
-    np.testing.assert_allclose(v["strength"][3], float(jax.jit(alone)(realisation_keys(0, 6)[3])["strength"]),
-                               rtol=1e-12)
-    correlated = run_study(ensemble_realisation(1.0, 0.25, *dists, 0.5, correlation_length=3.0), 6, chunk=3,
-                           batched=(ensemble,), progress=False).values["strength"]
+    alone, alone_shared = strength_realisation(brazilian_specimen(packings[3], bond_gap=0.15, steps=24), 1.0, 0.25,
+                                               *dists, 0.5, solver="low_rank")
+    one = jax.jit(alone)(realisation_keys(0, 6)[3], *alone_shared)
+    np.testing.assert_allclose(v["strength"][3], float(one["strength"]), rtol=1e-12)
+    realise, shared = ensemble_realisation(1.0, 0.25, *dists, 0.5, correlation_length=3.0)
+    correlated = run_study(realise, 6, chunk=3, batched=(ensemble,), shared=shared, progress=False).values["strength"]
     assert np.all(np.isfinite(correlated)) and not np.allclose(correlated, v["strength"])
 
 
