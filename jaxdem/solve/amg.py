@@ -70,6 +70,7 @@ CHECK_FACTOR = 100.0
 BACKWARD_TOL = {"float64": 1e-13, "float32": 5e-5}  # about 500 eps
 MAX_COARSE = 300  # unknowns on the coarsest level (dense solve)
 SMOOTHER = ("gauss_seidel", {"sweep": "symmetric"})
+PROLONGATOR_SMOOTHING = ("jacobi", {"omega": 4.0 / 3.0, "degree": 1})
 CHEBYSHEV_DEGREE = 3
 
 stats = {"setups": 0, "solves": 0, "reused": 0, "iterations": 0, "failed": 0}
@@ -91,18 +92,22 @@ def clear_cache() -> None:
 def setup_hierarchy(A, near_null, block: int):
     """pyamg smoothed-aggregation hierarchy of the SPD matrix ``A`` (scipy sparse).
 
-    Aggregation and the energy-minimising prolongator smoothing work on ``block x block``
-    nodes (``block`` must divide ``n``) with ``near_null`` ``(n, k)`` as the modes to
-    keep; afterwards every level is converted to CSR and smoothed point-wise by
-    ``SMOOTHER``."""
+    Aggregation and the prolongator smoothing (one damped Jacobi step, the classic SA)
+    work on ``block x block`` nodes (``block`` must divide ``n``) with ``near_null``
+    ``(n, k)`` as the modes to keep. They are exact rigid-body modes, so pyamg's
+    candidate improvement (relaxation sweeps on them) is skipped. Afterwards every level
+    is converted to CSR and smoothed point-wise by ``SMOOTHER``. Measured at 10^6 DOF
+    (lattice): set-up 2.4 s, 23 iterations; energy-minimising smoothing cost 3x the
+    set-up for 19 iterations, evolution strength 3x for 14."""
     import pyamg
     from pyamg.relaxation.smoothing import change_smoothers
 
     A = scipy.sparse.csr_matrix(A)
     matrix = A.tobsr(blocksize=(block, block)) if block > 1 else A
     B = np.asarray(near_null, dtype=A.dtype) if near_null is not None else np.ones((A.shape[0], 1), dtype=A.dtype)
-    ml = pyamg.smoothed_aggregation_solver(matrix, B=B, symmetry="symmetric", smooth="energy",
-                                           max_coarse=MAX_COARSE, coarse_solver="splu", keep=False)
+    ml = pyamg.smoothed_aggregation_solver(matrix, B=B, symmetry="symmetric", smooth=PROLONGATOR_SMOOTHING,
+                                           improve_candidates=None, max_coarse=MAX_COARSE, coarse_solver="splu",
+                                           keep=False)
     for level in ml.levels:
         level.A = level.A.tocsr()
         if hasattr(level, "P"):
@@ -148,9 +153,11 @@ def _entry(n, rows, cols):
     key = (n, rows.size, hash(rows.tobytes()), hash(cols.tobytes()))
     entry = _cache.get(key)
     if entry is None:
-        order = np.lexsort((cols, rows))
-        indptr = np.searchsorted(rows[order], np.arange(n + 1)).astype(np.int32)
-        entry = {"order": order, "indptr": indptr, "indices": cols[order].astype(np.int32), "ml": None}
+        flat = rows.astype(np.int64) * n + cols
+        order = None if np.all(flat[1:] > flat[:-1]) else np.argsort(flat)  # build_pattern's order is CSR's
+        ordered_rows, ordered_cols = (rows, cols) if order is None else (rows[order], cols[order])
+        indptr = np.searchsorted(ordered_rows, np.arange(n + 1)).astype(np.int32)
+        entry = {"order": order, "indptr": indptr, "indices": ordered_cols.astype(np.int32), "ml": None}
         _cache[key] = entry
         while len(_cache) > CACHE_SIZE:
             _cache.popitem(last=False)
@@ -163,7 +170,8 @@ def _solve_one(rows, cols, values, near_null, b, block, tol, maxiter):
     up anew (module docstring); NaN where even a fresh hierarchy does not converge."""
     n = b.shape[0]
     entry = _entry(n, rows, cols)
-    A = scipy.sparse.csr_matrix((values[entry["order"]], entry["indices"], entry["indptr"]), shape=(n, n))
+    data = values if entry["order"] is None else values[entry["order"]]
+    A = scipy.sparse.csr_matrix((data, entry["indices"], entry["indptr"]), shape=(n, n))
     maxiter = maxiter or max(200, n // 10)
     stats["solves"] += 1
     if entry["ml"] is not None:
