@@ -12,6 +12,8 @@ own. Measured per case:
 
 - host level, on the reduced matrix the solve sees: AMG set-up time, PCG time and
   iterations, levels and operator complexity; CHOLMOD (cholespy) factor + solve;
+- ``--methods amg_jax``: the JAX V-cycle CG (the GPU path) on CPU, its hierarchy
+  attached once (``setup_s``);
 - jaxdem, jitted: compile time, forward solve (cold: no cached factor or hierarchy),
   forward + reverse-mode gradient of a gauge w.r.t. every contact ``k_n`` (cold), and
   for AMG the same again with the hierarchy kept (a calibration step, a realisation);
@@ -105,7 +107,11 @@ def run_case(family, size, method, out):
     values = reduce_to_free(system.pattern, prob.values, system.free)
     A = system.pattern.to_scipy(values).tocsr()
     b = np.asarray(jnp.where(system.free, prob.load - system.pattern.matvec(prob.values, prob.u_presc), prob.u_presc))
-    if method == "amg":
+    if method == "amg_jax":
+        t0 = time.perf_counter()
+        system = amg.attach_amg(system, params)
+        row["setup_s"] = time.perf_counter() - t0
+    elif method == "amg":
         t0 = time.perf_counter()
         ml = amg.setup_hierarchy(A, np.asarray(system.pattern.near_null), system.pattern.block)
         row["setup_s"] = time.perf_counter() - t0
@@ -121,7 +127,7 @@ def run_case(family, size, method, out):
         row["factor_solve_s"] = time.perf_counter() - t0
         cholesky.clear_cache()
     del A
-    clear = amg.clear_cache if method == "amg" else cholesky.clear_cache
+    clear = cholesky.clear_cache if method == "cholesky" else amg.clear_cache
 
     fwd = jax.jit(lambda s, p: solve_static(s, p, method))
     t0 = time.perf_counter()
@@ -144,7 +150,7 @@ def run_case(family, size, method, out):
     t0 = time.perf_counter()
     jax.block_until_ready(grad(params.kn, system, params))
     row["forward_grad_s"] = time.perf_counter() - t0
-    if method == "amg":
+    if method != "cholesky":  # the hierarchy kept (host) or attached (device)
         t0 = time.perf_counter()
         jax.block_until_ready(grad(params.kn * 1.01, system, params))
         row["forward_grad_warm_s"] = time.perf_counter() - t0
@@ -174,6 +180,8 @@ def main():
     parser.add_argument("--lattice", type=int, nargs="*", default=LATTICE)
     parser.add_argument("--random", type=int, nargs="*", default=RANDOM)
     parser.add_argument("--cholesky-max", type=float, default=1.1e6, help="largest DOF for the CHOLMOD runs")
+    parser.add_argument("--methods", nargs="+", default=list(METHODS), choices=METHODS + ("amg_jax",))
+    parser.add_argument("--tag", default="", help="suffix of the output files")
     parser.add_argument("--quick", action="store_true")
     parser.add_argument("--out", type=Path, default=HERE / "results")
     args = parser.parse_args()
@@ -189,22 +197,22 @@ def main():
     for family, sizes in (("lattice", args.lattice), ("random", args.random)):
         for size in sizes:
             found = {}
-            for method in METHODS:
+            for method in args.methods:
                 if method == "cholesky" and found and next(iter(found.values()))[0]["dof"] > args.cholesky_max:
                     continue
                 found[method] = child(family, size, method)
-            if "cholesky" in found:
-                U, ref = found["amg"][1], found["cholesky"][1]
-                found["amg"][0]["amg_vs_cholmod"] = float(np.linalg.norm(U - ref) / np.linalg.norm(ref))
-                found["amg"][0]["forward_over_cholmod"] = found["amg"][0]["forward_s"] / found["cholesky"][0]["forward_s"]
-                found["amg"][0]["grad_over_cholmod"] = (found["amg"][0]["forward_grad_s"]
-                                                        / found["cholesky"][0]["forward_grad_s"])
+            for method in ("amg", "amg_jax"):
+                if "cholesky" in found and method in found:
+                    (row, U), (ref_row, ref) = found[method], found["cholesky"]
+                    row["amg_vs_cholmod"] = float(np.linalg.norm(U - ref) / np.linalg.norm(ref))
+                    row["forward_over_cholmod"] = row["forward_s"] / ref_row["forward_s"]
+                    row["grad_over_cholmod"] = row["forward_grad_s"] / ref_row["forward_grad_s"]
             for method, (row, _) in found.items():
                 rows.append(row)
                 print(f"{family:>8} {method:>9} " + " ".join(
                     f"{row.get(c) if row.get(c) is not None else float('nan'):13.4g}" for c in cols), flush=True)
     exponents = {f"{family}/{method}/{key}": growth([r for r in rows if r["family"] == family and r["method"] == method], key)
-                 for family in ("lattice", "random") for method in METHODS
+                 for family in ("lattice", "random") for method in args.methods
                  for key in ("forward_s", "forward_grad_s", "setup_s", "pcg_s", "factor_solve_s")}
     exponents = {k: v for k, v in exponents.items() if v is not None}
     print("growth exponents (t ~ N^p, N >= 1e4):", json.dumps(exponents, indent=1))
@@ -214,9 +222,10 @@ def main():
               "machine": {"platform": platform.platform(), "processor": platform.processor(), "jax": jax.__version__},
               "rows": rows, "growth_exponents": exponents}
     args.out.mkdir(parents=True, exist_ok=True)
-    (args.out / "amg.json").write_text(json.dumps(result, indent=2))
-    plot(rows, args.out / "amg.png")
-    print(f"wrote {args.out / 'amg.json'} and amg.png")
+    name = f"amg{'_' + args.tag if args.tag else ''}"
+    (args.out / f"{name}.json").write_text(json.dumps(result, indent=2))
+    plot(rows, args.out / f"{name}.png")
+    print(f"wrote {args.out / name}.json and {name}.png")
 
 
 def plot(rows, path):
@@ -232,7 +241,8 @@ def plot(rows, path):
                                    ("amg", "forward_s", "AMG forward (with set-up)"),
                                    ("amg", "forward_grad_s", "AMG forward + gradient (with set-up)"),
                                    ("amg", "forward_grad_warm_s", "AMG forward + gradient (hierarchy kept)"),
-                                   ("amg", "setup_s", "AMG set-up alone")]:
+                                   ("amg", "setup_s", "AMG set-up alone"),
+                                   ("amg_jax", "forward_grad_warm_s", "JAX V-cycle CG forward + gradient")]:
             pts = [(r["dof"], r[key]) for r in rows if r["family"] == family and r["method"] == method and r.get(key)]
             if pts:
                 ax.loglog(*zip(*pts), "o-" if method == "amg" else "s--", label=label)

@@ -321,8 +321,9 @@ def _predict(model, u, state, law, f, u0):
     return jnp.where(model.free, u + du, u0)
 
 
-def _secant(model, tol, max_iter, omega, u0, state, law, f):
-    """The paper's secant iteration with gradual removal (module docstring)."""
+def _secant(model, tol, max_iter, omega, u0, state, law, f, linear="direct"):
+    """The paper's secant iteration with gradual removal (module docstring); its secant
+    stiffness is symmetric, so any linear solver serves (``linear``)."""
     k_diag = jnp.stack([law.kn, law.kt], axis=1) * jnp.ones((model.n_contacts, 2))
 
     def iterate(carry):
@@ -342,7 +343,7 @@ def _secant(model, tol, max_iter, omega, u0, state, law, f):
         rhs = f + jax.ops.segment_sum(offset.reshape(-1), model.dofs.reshape(-1), num_segments=model.n_dof)
         target, _ = constrained_solve(model.pattern, _assemble(model, blocks), rhs, model.free,
                                       jnp.where(model.free, 0.0, u),
-                                      "direct", symmetric=False)
+                                      linear, symmetric=linear != "direct")
         u_new = jnp.where(model.free, u + omega * (target - u), u)
         kappa = jnp.maximum(kappa, new.kappa)
         res = _relative(model, _residual(model, u_new, ContactState(kappa, state.slip), law, f), f, u_new)
@@ -359,7 +360,7 @@ def _secant(model, tol, max_iter, omega, u0, state, law, f):
 def run_increments(model: ContactModel, law: BondParams, path: LoadPath, solver: str = "newton",
                    tol: float = 1e-10, max_iter: int = 50, omega: float = 1.0,
                    state: ContactState | None = None, stop_after_drop: float | None = None,
-                   u_start=None, peak_start=0.0, direction=None) -> IncrementalResult:
+                   u_start=None, peak_start=0.0, direction=None, linear: str = "direct") -> IncrementalResult:
     """Run ``path`` on ``model`` with the contact ``law`` (module docstring).
 
     **Arguments:**
@@ -379,6 +380,11 @@ def run_increments(model: ContactModel, law: BondParams, path: LoadPath, solver:
     - `peak_start`: the largest support load so far, for `stop_after_drop`;
       `direction`: the prescribed motion it follows, flat over the DOFs (default: from
       the path, as below; a chunk passes the whole path's).
+    - `linear`: the linear solver of the secant iterations (their secant stiffness is
+      symmetric positive definite): ``"direct"`` (KLU, default), ``"cholesky"`` or
+      ``"amg"`` (:func:`~jaxdem.solve.linear_solve`; AMG keeps one hierarchy across the
+      iterations and increments while it serves). Newton's tangent is non-symmetric
+      with friction and stays with KLU.
     - `stop_after_drop`: stop once the supports' load has fallen by this fraction below
       its largest value so far (past the peak of a displacement-controlled test, where
       the rest of the path is not needed). The load is the reaction along the direction
@@ -405,7 +411,8 @@ def run_increments(model: ContactModel, law: BondParams, path: LoadPath, solver:
                 u1, res, it = newton((model, u0, st, law, f))
                 return u1, res, jnp.asarray(it, jnp.int32), st
             # springs cut during the iterations stay cut
-            u1, res, it, during = jax.lax.stop_gradient(_secant(model, tol, 10 * max_iter, omega, u0, st, law, f))
+            u1, res, it, during = jax.lax.stop_gradient(_secant(model, tol, 10 * max_iter, omega, u0, st, law, f,
+                                                                linear))
             return u1, res, jnp.asarray(it, jnp.int32), during
 
         def after_failure(u0):  # equilibrium was lost: later increments are not attempted
