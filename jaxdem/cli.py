@@ -92,7 +92,7 @@ def main(argv=None) -> int:
         p.add_argument("scene", type=Path, help="the scene file (TOML)")
         p.add_argument("--out", type=Path, required=True, help="output folder (a rerun resumes an interrupted "
                        "incremental run from its checkpoint.npz)")
-        p.add_argument("--method", choices=["auto", "direct", "cholesky", "cg", "amg", "amg_jax"],
+        p.add_argument("--method", choices=["auto", "direct", "cholesky", "cg", "amg"],
                        help="override the scene's linear solver")
         p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p_plot = sub.add_parser("plot", help="redraw the figures of a run or report folder",

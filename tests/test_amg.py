@@ -137,6 +137,17 @@ def test_a_nearly_broken_assembly_is_solved_or_refused():
     assert relative_error(sol.contact_force, ref.contact_force) < 1e-4
 
 
+def test_an_ill_conditioned_solve_says_so(monkeypatch):
+    """Past ILL_CONDITIONED_ITERATIONS the host path warns that its displacements may be
+    less accurate than its residual (measured on an 8 295-DOF random packing with half
+    the bonds at 1e-9: 829 iterations, residual 9e-10, displacements 2.5e-2 off)."""
+    _, _, system = random_with_platens(150, 6)
+    params = compression(system, kn=1.0, kt=1e-6)
+    monkeypatch.setattr(amg, "ILL_CONDITIONED_ITERATIONS", 0)
+    with pytest.warns(amg.IllConditionedWarning, match="ill-conditioned"):
+        jax.block_until_ready(solve_jit(system, params, method="amg"))
+
+
 def test_a_singular_matrix_comes_back_as_nan_not_as_an_answer():
     _, _, system = lattice_with_platens(5, 4)
     values = system.pattern.assemble(system.stiffness_blocks(jnp.ones((system.n_contacts, 2))))  # no supports
@@ -177,3 +188,21 @@ def test_float32_solves_to_its_tolerance():
     sol = solve_jit(system, compression(system), method="amg")
     assert sol.displacement.dtype == jnp.float32
     assert relative_error(sol.displacement, ref.displacement) < 1e-4  # measured 2e-6
+
+
+@pytest.mark.parametrize("linear", ["cholesky", "amg"])
+def test_secant_increments_on_symmetric_solvers_equal_klu(linear):
+    """The paper's secant iteration (hard law) on a cracking Brazilian disc: its secant
+    stiffness is SPD, so CHOLMOD and AMG serve; same cracks, displacements within 1e-7."""
+    import equinox as eqx
+    from fracture_cases import spfc_brazilian
+
+    from jaxdem.solve.incremental import run_spfc
+
+    system, law, path, _, _ = spfc_brazilian(11, steps=20, squeeze=8e-3 * 11)
+    hard = eqx.tree_at(lambda p: p.width, law, jnp.asarray(0.0))
+    ref = run_spfc(system, hard, path, solver="secant")
+    run = run_spfc(system, hard, path, solver="secant", linear=linear)
+    assert bool(np.asarray(run.converged).all()) and bool(np.asarray(ref.converged).all())
+    np.testing.assert_array_equal(np.asarray(run.intact) > 0.5, np.asarray(ref.intact) > 0.5)
+    assert np.abs(np.asarray(run.U - ref.U)).max() < 1e-7 * np.abs(np.asarray(ref.U)).max()  # measured 3e-11

@@ -12,7 +12,7 @@ length of unit thickness)::
                    kt_ratio, tau (VEM stabilisation), dtype = "float64" | "float32"
     [gravity]      density, g = [gx, gy]        (body force rho g per volume, eq. 4's V)
     [eigenstrain]  exx, eyy, exy                 (every cell; Eshelby forces, eq. 5)
-    [solver]       method = "auto" | "direct" | "cholesky" | "cg"
+    [solver]       method = "auto" | "direct" | "cholesky" | "cg" | "amg"
     [[faces]]      name (a side of the outline, or "hole0", ...), ux, uy, traction = [tx, ty]
     [law], [increments]                          (interface laws, :mod:`jaxdem.scene.law`)
 
@@ -37,7 +37,7 @@ from ..elements import ELEMENTS
 from ..errors import InvalidGeometryError, InvalidParameterError, SceneError
 from ..geometry.honeycomb import PolygonMesh, honeycomb_mesh, honeycomb_rectangle
 from ..models.fhem import FHEMParams, FHEMSystem, edge_nodes, fhem_params, fhem_system, traction_loads
-from ..solve.linear import METHODS
+from ..solve.linear import SCENE_METHODS
 from .law import Increments, proportional_path, read_increments, read_law
 from .schema import apply_dofs, check_keys, choice, integer, number, pair, read_toml
 
@@ -133,7 +133,7 @@ class FHEMScene:
         law = read_law(data, system.spring_dofs.shape[0], kn, kt_ratio * kn, shear_breaks=False, strength="stress")
         increments = None if law is None else read_increments(data, float(law.width))
         return cls(str(data.get("title", "FHEM scene")), mesh, system, params,
-                   choice(solver, "method", "[solver]", METHODS, "auto"), law, increments)
+                   choice(solver, "method", "[solver]", SCENE_METHODS, "auto"), law, increments)
 
     def check(self) -> None:
         """Name a cluster of cells left free to move rigidly (before an incremental run)."""

@@ -15,7 +15,7 @@ the user's consistent units) is documented in the README; in short::
                    per bond, each element holds its share)
     [gravity]      density, g = [gx, gy], thickness
     [eigenforces]  lambda_n, lambda_t
-    [solver]       method = "auto" | "cholesky" | "direct" | "cg"
+    [solver]       method = "auto" | "cholesky" | "direct" | "cg" | "amg"
     [[walls]]      name, side | (point, normal), ux, uy, phi, force, moment
     [[disks]]      ids | near = side (within = radii), ux, uy, phi, force, moment
     [law], [increments]   contact law and load path of an incremental run (:mod:`.law`);
@@ -41,7 +41,7 @@ from ..geometry import (
 )
 from ..models.spfc import SPFCParams, SPFCSystem, spfc_params, spfc_system
 from .law import Increments, proportional_path, read_increments, read_law
-from ..solve.linear import METHODS
+from ..solve.linear import SCENE_METHODS
 from .schema import apply_dofs, check_keys, choice, flag, integer, number, pair, read_toml
 
 _KEYS = {
@@ -158,7 +158,7 @@ class SPFCScene:
         law = read_law(data, topology.n_contacts, kn_c, kt_c, wall=wall, strength="force", share=joints.share)
         increments = None if law is None else read_increments(data, float(law.width))
         return cls(str(data.get("title", "SPFC scene")), packing, walls, topology, system, params,
-                   choice(solver, "method", "[solver]", METHODS, "auto"), law, increments,
+                   choice(solver, "method", "[solver]", SCENE_METHODS, "auto"), law, increments,
                    joints if elements > 1 else None)
 
     def check(self) -> None:

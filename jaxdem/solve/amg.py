@@ -43,7 +43,11 @@ above ``CHECK_FACTOR`` times the stopping residual after a fresh set-up, the sol
 returns NaN, which the checked front ends
 (:func:`jaxdem.solve.solve`, :func:`jaxdem.solve.fhem_static.solve_fhem`) report as a
 :class:`~jaxdem.errors.SingularAssemblyError`. The device path does the same in JAX.
-Never a silent wrong answer.
+The check is on the residual (the backward error). On an ill-conditioned assembly
+(half the bonds at 1e-9 of the others: cond ~1e10) a met residual can leave the
+displacements of the weakly held parts percent-level off CHOLMOD's; such solves need
+hundreds of iterations, and above ``ILL_CONDITIONED_ITERATIONS`` the host path says so
+(:class:`IllConditionedWarning`).
 
 Shapes: ``rows, cols: (nnz,) int32``, ``values: (nnz,)``, ``rhs: (n,)``,
 ``near_null: (n, 3)``; float64 (float32 works, at ``tol = 1e-5``).
@@ -53,6 +57,7 @@ from __future__ import annotations
 
 import functools
 import threading
+import warnings
 from collections import OrderedDict
 
 import equinox as eqx
@@ -66,7 +71,13 @@ from jaxtyping import Array, Float, Int
 CACHE_SIZE = 4
 REBUILD_FACTOR = 2.0
 REBUILD_SLACK = 30  # about the cost of a set-up, in V-cycle iterations, at 1e5-1e6 DOF (bench_amg.py)
-CHECK_FACTOR = 100.0
+CHECK_FACTOR = 10.0
+ILL_CONDITIONED_ITERATIONS = 300  # a well-posed assembly needs 13-23 (bench_amg.py); far more means cond >~ 1e9
+
+
+class IllConditionedWarning(UserWarning):
+    """AMG-CG needed far more iterations than a well-posed assembly: its residual is met,
+    but its displacements may be much less accurate than the residual suggests."""
 BACKWARD_TOL = {"float64": 1e-13, "float32": 5e-5}  # about 500 eps
 MAX_COARSE = 300  # unknowns on the coarsest level (dense solve)
 SMOOTHER = ("gauss_seidel", {"sweep": "symmetric"})
@@ -188,6 +199,10 @@ def _solve_one(rows, cols, values, near_null, b, block, tol, maxiter):
     if not converged:
         stats["failed"] += 1
         return np.full_like(b, np.nan)
+    if its > ILL_CONDITIONED_ITERATIONS:
+        warnings.warn(f"AMG-CG needed {its} iterations: the assembly is ill-conditioned (nearly broken, or extreme "
+                      "stiffness ratios); equilibrium is met to its tolerance, but displacements of weakly held parts "
+                      "may be far less accurate (compare method='cholesky')", IllConditionedWarning, stacklevel=2)
     return x
 
 

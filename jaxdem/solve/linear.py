@@ -36,9 +36,12 @@ from . import amg, cholesky
 from .sparse import SparsePattern
 
 METHODS = ("auto", "cholesky", "direct", "cg", "amg", "amg_jax")
-# above this many DOFs "auto" picks "amg" for symmetric systems on CPU
-# (benchmarks/bench_amg.py: the AMG set-up and solve overtake CHOLMOD near here)
-AMG_MIN_DOF = 150_000
+SCENE_METHODS = METHODS[:-1]  # "amg_jax" needs a hierarchy attached in Python (amg.attach_amg)
+# above this many DOFs "auto" picks "amg" for symmetric systems on CPU. Measured
+# (benchmarks/bench_amg.py, forward + gradient, set-up included): AMG is faster than
+# CHOLMOD from 3e4 DOF on lattices, but only from ~4e5 on random packings (fewer contacts
+# per disk, so sparser factors: at 3.1e5 CHOLMOD 4.3 s, AMG 4.9 s; at 1.06e6 33 s and 17 s)
+AMG_MIN_DOF = 400_000
 
 
 def default_method(symmetric: bool = True, pattern: SparsePattern | None = None) -> str:
