@@ -85,9 +85,10 @@ def mean(x):
     return jnp.mean(jnp.stack([jnp.stack(jd.periodic_moduli(c, x[0], x[1])[:2]) for c in cells]), axis=0)
 x = jnp.array([8.7e10, 3e10])
 jacobian = jax.jit(lambda x: jax.vmap(jax.vjp(mean, x)[1])(jnp.eye(2))[0])(x)
+forward = jax.jit(mean)
 for k in range(2):
     h = 1e-6 * x[k]
-    fd = (mean(x.at[k].add(h)) - mean(x.at[k].add(-h))) / (2 * h)
+    fd = (forward(x.at[k].add(h)) - forward(x.at[k].add(-h))) / (2 * h)
     assert np.allclose(jacobian[:, k], fd, rtol=1e-6), (jacobian, fd)
 print("ok")
 """
