@@ -73,13 +73,8 @@ REBUILD_FACTOR = 2.0
 REBUILD_SLACK = 30  # about the cost of a set-up, in V-cycle iterations, at 1e5-1e6 DOF (bench_amg.py)
 CHECK_FACTOR = 10.0
 ILL_CONDITIONED_ITERATIONS = 300  # a well-posed assembly needs 13-23 (bench_amg.py); far more means cond >~ 1e9
-
-
-class IllConditionedWarning(UserWarning):
-    """AMG-CG needed far more iterations than a well-posed assembly: its residual is met,
-    but its displacements may be much less accurate than the residual suggests."""
 BACKWARD_TOL = {"float64": 1e-13, "float32": 5e-5}  # about 500 eps
-MAX_COARSE = 300  # unknowns on the coarsest level (dense solve)
+MAX_COARSE = 300  # unknowns on the coarsest level (sparse LU on the host, dense pseudo-inverse on the device)
 SMOOTHER = ("gauss_seidel", {"sweep": "symmetric"})
 PROLONGATOR_SMOOTHING = ("jacobi", {"omega": 4.0 / 3.0, "degree": 1})
 CHEBYSHEV_DEGREE = 3
@@ -87,6 +82,11 @@ CHEBYSHEV_DEGREE = 3
 stats = {"setups": 0, "solves": 0, "reused": 0, "iterations": 0, "failed": 0}
 _cache: OrderedDict[tuple, dict] = OrderedDict()
 _lock = threading.Lock()
+
+
+class IllConditionedWarning(UserWarning):
+    """AMG-CG needed far more iterations than a well-posed assembly: its residual is met,
+    but its displacements may be much less accurate than the residual suggests."""
 
 
 def default_tol(dtype) -> float:
@@ -185,16 +185,18 @@ def _solve_one(rows, cols, values, near_null, b, block, tol, maxiter):
     A = scipy.sparse.csr_matrix((data, entry["indices"], entry["indptr"]), shape=(n, n))
     maxiter = maxiter or max(200, n // 10)
     stats["solves"] += 1
+    reused = False
     if entry["ml"] is not None:
         budget = min(entry["budget"], maxiter)
         x, its, converged = _pcg(entry["ml"], A, b, tol, budget)
-        if converged and its < budget:
-            stats.update(reused=stats["reused"] + 1, iterations=its)
-            return x
-    entry["ml"] = setup_hierarchy(A, near_null, block)
-    stats["setups"] += 1
-    x, its, converged = _pcg(entry["ml"], A, b, tol, maxiter)
-    entry["budget"] = int(REBUILD_FACTOR * its) + REBUILD_SLACK
+        reused = converged and its < budget
+    if reused:
+        stats["reused"] += 1
+    else:
+        entry["ml"] = setup_hierarchy(A, near_null, block)
+        stats["setups"] += 1
+        x, its, converged = _pcg(entry["ml"], A, b, tol, maxiter)
+        entry["budget"] = int(REBUILD_FACTOR * its) + REBUILD_SLACK
     stats["iterations"] = its
     if not converged:
         stats["failed"] += 1
