@@ -228,7 +228,7 @@ def amg_solve(pattern, values: Float[Array, " nnz"], rhs: Float[Array, " n"], to
     """``x = K^{-1} rhs`` by AMG-preconditioned CG on the host (module docstring)."""
     tol = default_tol(values.dtype) if tol is None else float(tol)
     near_null = pattern.near_null if pattern.near_null is not None else jnp.ones((pattern.n, 1), values.dtype)
-    host = functools.partial(_host_solve, pattern.block if pattern.near_null is not None else 1, tol, maxiter)
+    host = functools.partial(_host_solve, pattern.block, tol, maxiter)
 
     def solve(_, b):
         return jax.pure_callback(host, jax.ShapeDtypeStruct(b.shape, b.dtype), pattern.rows, pattern.cols,
@@ -377,7 +377,7 @@ def attach_amg(system, params):
     pattern = system.pattern
     A = pattern.to_scipy(values)
     hierarchy = device_hierarchy(A, None if pattern.near_null is None else np.asarray(pattern.near_null),
-                                 pattern.block if pattern.near_null is not None else 1, values.dtype)
+                                 pattern.block, values.dtype)
     return eqx.tree_at(lambda s: s.pattern.hierarchy, system, hierarchy, is_leaf=lambda x: x is None)
 
 
