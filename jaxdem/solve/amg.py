@@ -15,11 +15,13 @@ its adjoint by GMRES on the transpose with the same hierarchy.
 
 Two paths share one hierarchy:
 
-- ``"amg"`` (host, CPU): a ``jax.pure_callback`` runs SciPy's CG with pyamg's V-cycle
-  (symmetric Gauss-Seidel smoothing, point-wise on CSR: 5x cheaper than pyamg's block
-  sweep) as the preconditioner, inside ``lax.custom_linear_solve(symmetric=True)``: the
-  gradient is one adjoint solve with the same hierarchy. Under ``vmap`` the batch
-  members are solved one after another, on one hierarchy.
+- ``"amg"`` (host, CPU): a ``jax.pure_callback`` runs SciPy's CG (float64) with one
+  V-cycle of the hierarchy as the preconditioner (:class:`VCycle`: forward and backward
+  Gauss-Seidel smoothing, point-wise on CSR, in float32 where the matrix is
+  well-scaled), inside
+  ``lax.custom_linear_solve(symmetric=True)``: the gradient is one adjoint solve with
+  the same hierarchy. Under ``vmap`` the batch members are solved one after another,
+  on one hierarchy.
 - ``"amg_jax"`` (device, GPU-capable): :func:`attach_amg` turns the hierarchy into
   arrays on the system's pattern (:class:`AMGHierarchy`); the V-cycle (Chebyshev
   smoothing on the Jacobi-scaled operator, dense coarse solve) runs in JAX as the
@@ -83,7 +85,7 @@ CHECK_FACTOR = 10.0
 ILL_CONDITIONED_ITERATIONS = 300  # a well-posed assembly needs 13-23 (bench_amg.py); far more means cond >~ 1e9
 BACKWARD_TOL = {"float64": 1e-13, "float32": 5e-5}  # about 500 eps
 MAX_COARSE = 300  # unknowns on the coarsest level (sparse LU on the host, dense pseudo-inverse on the device)
-SMOOTHER = ("gauss_seidel", {"sweep": "symmetric"})
+FLOAT32_DIAGONAL_RANGE = 1e3  # VCycle runs in float32 where max/min |diag K| is below (well-posed: 5-28 measured)
 PROLONGATOR_SMOOTHING = ("jacobi", {"omega": 4.0 / 3.0, "degree": 1})
 CHEBYSHEV_DEGREE = 3
 GMRES_RESTART = 60  # Krylov vectors kept by GMRES (non-symmetric tangents)
@@ -137,11 +139,11 @@ def setup_hierarchy(A, near_null, block: int):
     work on ``block x block`` nodes (``block`` must divide ``n``) with ``near_null``
     ``(n, k)`` as the modes to keep. They are exact rigid-body modes, so pyamg's
     candidate improvement (relaxation sweeps on them) is skipped. Afterwards every level
-    is converted to CSR and smoothed point-wise by ``SMOOTHER``. Measured at 10^6 DOF
-    (lattice): set-up 2.4 s, 23 iterations; energy-minimising smoothing cost 3x the
-    set-up for 19 iterations, evolution strength 3x for 14."""
+    is converted to CSR, for :class:`VCycle`'s point-wise smoothing (5x cheaper than
+    pyamg's block sweep). Measured at 10^6 DOF (lattice): set-up 2.4 s, 23 iterations;
+    energy-minimising smoothing cost 3x the set-up for 19 iterations, evolution
+    strength 3x for 14."""
     import pyamg
-    from pyamg.relaxation.smoothing import change_smoothers
 
     A = scipy.sparse.csr_matrix(A)
     matrix = A.tobsr(blocksize=(block, block)) if block > 1 else A
@@ -154,13 +156,66 @@ def setup_hierarchy(A, near_null, block: int):
         level.A = level.A.tocsr()
         if hasattr(level, "P"):
             level.P, level.R = level.P.tocsr(), level.R.tocsr()
-    change_smoothers(ml, presmoother=SMOOTHER, postsmoother=SMOOTHER)
     return ml
 
 
-def _pcg(ml, A, b, tol, maxiter, symmetric: bool = True):
+class VCycle:
+    """One V-cycle of a pyamg hierarchy ``ml``, the preconditioner of the host solves.
+
+    On every level but the coarsest: a forward Gauss-Seidel sweep from zero, the
+    residual, restriction, the level below, prolongation, a backward sweep (the
+    forward one's adjoint, so the cycle is a symmetric operator, as CG needs); on the
+    coarsest, pyamg's sparse LU. pyamg's own ``aspreconditioner`` computes two
+    fine-level residuals per application that a preconditioner does not need.
+
+    The levels run in float32 where the fine diagonal spans less than
+    ``FLOAT32_DIAGONAL_RANGE`` (a preconditioner only has to be close; the Krylov
+    iteration and its residuals stay float64, the coarse solve too), else in float64
+    (``dtype`` overrides): where stiffnesses span orders of magnitude (``k_t / k_n`` of
+    1e-6 or 1e6: range 2e6-9e6; bonds broken to 1e-9: 3e9), float32 sweeps lose the weak
+    parts, and on a 423-DOF assembly with 90 % of its bonds at 1e-9 the contact forces
+    came out 1.7e-4 off CHOLMOD's instead of 1e-6. GMRES (non-symmetric tangents) gets
+    float64: its Arnoldi residual estimate assumes a linear preconditioner, and with the
+    float32 cycle it stopped short of the true residual (62 set-ups instead of 1 in the
+    Newton test of ``tests/test_amg.py``). Measured at 1.06e6 DOF (random
+    packing, range 12): pyamg's cycle (symmetric sweeps) 6.5 s and 23 iterations; this
+    cycle with symmetric sweeps in float64 5.2 s, in float32 4.2-4.7 s (23 iterations,
+    answers 4e-14 apart); with forward/backward sweeps in float32 3.8 s (29 iterations
+    at two thirds of the cost each)."""
+
+    def __init__(self, ml, dtype=None):
+        if dtype is None:
+            diagonal = np.abs(ml.levels[0].A.diagonal())
+            well_scaled = diagonal.max() < FLOAT32_DIAGONAL_RANGE * diagonal.min()
+            dtype = np.float32 if well_scaled else np.float64
+        self.dtype = np.dtype(dtype)
+        self.levels = [(lv.A.astype(dtype), lv.P.astype(dtype), lv.R.astype(dtype)) for lv in ml.levels[:-1]]
+        self.coarse_A, self.coarse_solve = ml.levels[-1].A, ml.coarse_solver
+        self.n = ml.levels[0].A.shape[0]
+        self.operator_complexity = float(ml.operator_complexity())
+
+    def _cycle(self, level: int, b):
+        from pyamg.relaxation.relaxation import gauss_seidel
+
+        if level == len(self.levels):
+            return self.coarse_solve(self.coarse_A, b.astype(np.float64)).astype(self.dtype)
+        A, P, R = self.levels[level]
+        x = np.zeros_like(b)
+        gauss_seidel(A, x, b, iterations=1, sweep="forward")
+        x += P @ self._cycle(level + 1, R @ (b - A @ x))
+        gauss_seidel(A, x, b, iterations=1, sweep="backward")
+        return x
+
+    def __call__(self, r):
+        return self._cycle(0, np.asarray(r, dtype=self.dtype).ravel()).astype(np.float64)
+
+    def aslinearoperator(self):
+        return spla.LinearOperator((self.n, self.n), matvec=self, dtype=np.float64)
+
+
+def _pcg(cycle: VCycle, A, b, tol, maxiter, symmetric: bool = True):
     """``(x, iterations, converged)`` of CG (``symmetric``; else restarted GMRES) on
-    ``A x = b`` preconditioned by one V-cycle of ``ml``, stopped at the relative
+    ``A x = b`` preconditioned by ``cycle``, stopped at the relative
     residual ``tol`` or at the backward error ``BACKWARD_TOL``
     (:func:`stopping_residual`); ``converged`` is the true residual's verdict."""
     count = [0]
@@ -170,7 +225,7 @@ def _pcg(ml, A, b, tol, maxiter, symmetric: bool = True):
 
     if not np.any(b):
         return np.zeros_like(b), 0, True
-    M = ml.aspreconditioner(cycle="V")
+    M = cycle.aslinearoperator()
     b_norm = np.linalg.norm(b)
     abs_A = scipy.sparse.csr_matrix((np.abs(A.data), A.indices, A.indptr), shape=A.shape)
     stop = stopping_residual(b_norm, np.linalg.norm(abs_A @ np.abs(M @ b)), tol, BACKWARD_TOL["float64"])
@@ -218,7 +273,7 @@ def _entry(n, rows, cols):
         order = None if np.all(flat[1:] > flat[:-1]) else np.argsort(flat)  # build_pattern's order is CSR's
         ordered_rows, ordered_cols = (rows, cols) if order is None else (rows[order], cols[order])
         indptr = np.searchsorted(ordered_rows, np.arange(n + 1)).astype(np.int32)
-        entry = {"order": order, "indptr": indptr, "indices": ordered_cols.astype(np.int32), "ml": None,
+        entry = {"order": order, "indptr": indptr, "indices": ordered_cols.astype(np.int32), "cycle": None,
                  "unordered": None if order is None else (rows.copy(), cols.copy())}
         _cache[key] = entry
         while len(_cache) > CACHE_SIZE:
@@ -240,16 +295,17 @@ def _solve_one(rows, cols, values, near_null, b, block, tol, maxiter, symmetric=
     maxiter = maxiter or max(200, n // 10)
     stats["solves"] += 1
     reused = False
-    if entry["ml"] is not None:
+    if entry["cycle"] is not None:
         budget = min(entry["budget"], maxiter)
-        x, its, converged = _pcg(entry["ml"], A, b, tol, budget, symmetric)
+        x, its, converged = _pcg(entry["cycle"], A, b, tol, budget, symmetric)
         reused = converged and its < budget
     if reused:
         stats["reused"] += 1
     else:
-        entry["ml"] = setup_hierarchy(A if symmetric else 0.5 * (A + A.T), near_null, block)
+        entry["cycle"] = VCycle(setup_hierarchy(A if symmetric else 0.5 * (A + A.T), near_null, block),
+                                None if symmetric else np.float64)
         stats["setups"] += 1
-        x, its, converged = _pcg(entry["ml"], A, b, tol, maxiter, symmetric)
+        x, its, converged = _pcg(entry["cycle"], A, b, tol, maxiter, symmetric)
         entry["budget"] = int(REBUILD_FACTOR * its) + REBUILD_SLACK
     stats["iterations"] = its
     if not converged:
