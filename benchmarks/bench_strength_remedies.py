@@ -8,6 +8,9 @@ rectangles and Brazilian discs of ``--disks`` disks, ``--packings`` packings eac
   (:func:`jaxdem.geometry.flat_joints`);
 - slit joints: a share of the joints unbonded from the start, zero strength, closed
   cracks with friction (:func:`jaxdem.geometry.slit_joints`; the flat-joint model's slits);
+- gapped joints: slit joints with an installation gap ``g`` (in units of the bonds'
+  failure opening ``N+ / k_n``), open until the platens close it (the flat-joint
+  model's gapped contacts, Potyondy 2012);
 - heterogeneous bonds: every joint's tensile strength and cohesion scaled by one
   log-normal factor of mean 1 and coefficient of variation ``cov``;
 - grains: clusters of up to ``size`` bonded disks whose inner bonds do not break
@@ -48,6 +51,9 @@ VARIANTS = {  # name: (elements, radius multiplier, {remedy: value})
     "joints m=2": (2, 1.0, {}),
     "joints m=2, 30 % slit": (2, 1.0, {"slit": 0.3}),
     "joints m=2, 50 % slit": (2, 1.0, {"slit": 0.5}),
+    "joints m=2, 30 % gapped, g = 1": (2, 1.0, {"slit": 0.3, "gap": 1.0}),
+    "joints m=2, 30 % gapped, g = 3": (2, 1.0, {"slit": 0.3, "gap": 3.0}),
+    "joints m=2, 50 % gapped, g = 3": (2, 1.0, {"slit": 0.5, "gap": 3.0}),
     "joints m=2, CoV 0.5": (2, 1.0, {"cov": 0.5}),
     "joints m=2, CoV 1.0": (2, 1.0, {"cov": 1.0}),
     "joints m=2, grains <= 5": (2, 1.0, {"grains": 5}),
@@ -60,28 +66,32 @@ VARIANTS = {  # name: (elements, radius multiplier, {remedy: value})
 UNBREAKABLE = 1e6  # strength multiplier of a grain's inner bonds
 
 
-def element_strengths(specimen, bond_gap, joint, remedy, seed, tensile, cohesion):
-    """``(N+, c)`` per element of the specimen's joints under ``remedy``."""
+def element_strengths(specimen, bond_gap, joint, remedy, seed, kn, tensile, cohesion):
+    """``(N+, c, installation gap or None)`` per element of the specimen's joints under
+    ``remedy``."""
     system, _, _, joints = glued_platens(specimen, bond_gap, None, None, joint)
     topology = joints.topology
     held = ~np.asarray(system.free).reshape(system.n_bodies, 3).any(axis=1)
     breakable = ~(held[topology.i] & held[topology.j]) & topology.mask
-    factor = np.ones(topology.n_contacts)
+    factor, gap = np.ones(topology.n_contacts), None
     if "slit" in remedy:
-        factor[jd.geometry.slit_joints(joints, remedy["slit"], seed, breakable)] = 0.0
+        slit = jd.geometry.slit_joints(joints, remedy["slit"], seed, breakable)
+        factor[slit] = 0.0
+        if "gap" in remedy:
+            gap = jnp.asarray(np.where(slit, remedy["gap"] * tensile / kn, 0.0))
     if "cov" in remedy:
         s2 = np.log1p(remedy["cov"] ** 2)
         factor *= np.exp(np.random.default_rng(seed).normal(-s2 / 2.0, np.sqrt(s2), joints.n_joints))[joints.bond]
     if "grains" in remedy:
         grain = jd.geometry.grain_clusters(topology, remedy["grains"], seed)
         factor[jd.geometry.inner_bonds(topology, grain)] = UNBREAKABLE
-    return jnp.asarray(tensile * factor), jnp.asarray(cohesion * factor)
+    return jnp.asarray(tensile * factor), jnp.asarray(cohesion * factor), gap
 
 
 RECENTRE = 3  # fine paths re-centred on their peak before a test counts as not bracketed
 
 
-def peak(test, kn, kt, tensile, cohesion, tan_phi, strain_unit):
+def peak(test, kn, kt, tensile, cohesion, tan_phi, strain_unit, gap=None):
     """The strength of ``test`` with per-element strengths: the platen path located as
     :meth:`calibration.virtual_lab.PlatenTest.locate` does (coarse to 10 or 30 failure
     strains ``strain_unit``), then fine paths re-centred on their peak until it lies
@@ -89,12 +99,12 @@ def peak(test, kn, kt, tensile, cohesion, tan_phi, strain_unit):
     far from the coarse estimate), and the largest load of the fine runs."""
     steps = len(test.fractions) - 1
     for upto in (10.0, 30.0):
-        at = test._peak_increment(test.coarse(kn, kt, tensile, cohesion, tan_phi, upto * strain_unit), test.top)
+        at = test._peak_increment(test.coarse(kn, kt, tensile, cohesion, tan_phi, upto * strain_unit, gap), test.top)
         if at < steps:
             break
     travel, best, bracketed = max(at, 1) / steps * upto, -np.inf, False
     for _ in range(RECENTRE + 1):
-        result = test.run(kn, kt, tensile, cohesion, tan_phi, travel * strain_unit)
+        result = test.run(kn, kt, tensile, cohesion, tan_phi, travel * strain_unit, gap)
         best = max(best, float(test.strength(result)))
         bracketed = bool(test.bracketed(result))
         if bracketed:
@@ -113,9 +123,10 @@ def row(material, name, n, seeds):
         values, bracketed = [], 0
         for index, specimen in enumerate(material.strength_specimens(kind, n, seeds)[0]):
             test = make(specimen, bond_gap=material.bond_gap, joint=(elements, width))
-            t, c = element_strengths(specimen, material.bond_gap, (elements, width), remedy, index, tensile, cohesion)
+            t, c, gap = element_strengths(specimen, material.bond_gap, (elements, width), remedy, index, kn, tensile,
+                                          cohesion)
             strength, ok = peak(test, kn, kt, t, c, tan_phi,
-                                failure_strain(kn, tensile, cohesion, float(test.packing.r.mean())))
+                                failure_strain(kn, tensile, cohesion, float(test.packing.r.mean())), gap)
             values.append(strength)
             bracketed += ok
         values = np.asarray(values)

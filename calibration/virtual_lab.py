@@ -123,23 +123,28 @@ def _platen_run(specimen, bond_gap, width, fractions, confinement=0.0, capacity=
         load[:, sides, 0] = sign * confinement * 2.0 * packing.r[sides]
     load = jnp.asarray(load)
 
-    def run(kn, kt, tensile, cohesion, tan_phi, strain):
-        return squeeze(system, unit, load, share, kn, kt, tensile, cohesion, tan_phi, strain, width)
+    def run(kn, kt, tensile, cohesion, tan_phi, strain, gap=None):
+        return squeeze(system, unit, load, share, kn, kt, tensile, cohesion, tan_phi, strain, width, gap)
 
     return run, top, height, (system, unit, load, share)
 
 
-def squeeze(system, unit, load, share, kn, kt, tensile, cohesion, tan_phi, strain, width):
+def squeeze(system, unit, load, share, kn, kt, tensile, cohesion, tan_phi, strain, width, gap=None):
     """The incremental run of :func:`_platen_run` on one system: the prescribed ``strain *
     unit`` path with the side ``load``, each contact holding its ``share`` of the bond law;
     a pure function of its arguments, so that an ensemble of systems padded to one shape
-    runs it under one ``lax.map``."""
+    runs it under one ``lax.map``. ``gap`` ``(nc,)``: installation gaps (length; 0 for
+    none) of unbonded elements (zero strengths, :func:`jaxdem.geometry.slit_joints`),
+    as the eigenforces ``(k_n g, 0)`` of eq. (10-11): such an element carries nothing
+    until its surfaces have closed by ``g``, then compression ``k_n (closure - g)`` and
+    friction."""
     from jaxdem.contact import bond_params
     from jaxdem.solve.incremental import LoadPath, run_spfc
 
     law = bond_params(system.n_contacts, kn=share * kn, kt=share * kt, tensile=share * tensile,
                       cohesion=share * cohesion, tan_phi=tan_phi, width=width)
-    return run_spfc(system, law, LoadPath(load, strain * unit), stop_after_drop=PAST_PEAK)
+    eigen = None if gap is None else jnp.stack([law.kn * gap, jnp.zeros_like(law.kn * gap)], axis=-1)
+    return run_spfc(system, law, LoadPath(load, strain * unit), eigen=eigen, stop_after_drop=PAST_PEAK)
 
 
 def failure_strain(kn, tensile, cohesion, radius=1.0):

@@ -3,7 +3,8 @@
 Selection: whole joints slit, the share asked for, from the seed alone; grains of at most
 `size` disks, connected through their bonds, inner bonds exactly those inside a grain.
 Physics: a slit joint (zero strengths) carries no tension but full compression, and
-shear up to Coulomb friction under it (the incremental hard law on a two-disk joint)."""
+shear up to Coulomb friction under it; with an installation gap, only once the gap has
+closed (the incremental hard law on a two-disk joint)."""
 
 from __future__ import annotations
 
@@ -63,6 +64,32 @@ def test_a_slit_joint_carries_compression_and_friction_but_no_tension():
     assert N[1] == pytest.approx(-kn * closure, rel=1e-9)
     assert N[2] == pytest.approx(-kn * closure, rel=1e-9)
     assert abs(Q[2]) == pytest.approx(mu * kn * closure, rel=1e-5)
+
+
+def test_a_gapped_joint_closes_its_gap_before_it_carries_compression():
+    """The same joint with an installation gap ``g`` (eigenforces ``(k_n g, 0)`` per element,
+    as ``calibration.virtual_lab.squeeze`` applies them): closed by ``g / 2`` it carries
+    nothing but the residual, closed by ``3 g`` it carries ``k_n (3 g - g)``, and sheared
+    there by ten times the stick limit, ``tan(phi)`` times that."""
+    n = np.array([1.0, 0.0])
+    packing = jd.geometry.Packing(np.array([[0.0, 0.0], 2.0 * n]), np.array([1.0, 1.0]))
+    joints = jd.geometry.flat_joints(jd.detect_contacts(packing), 4, 1.0)
+    system = jd.spfc_system(joints.topology, fixed=np.ones((2, 3), dtype=bool))
+    kn, kt, mu, gap = 1e9, 4e8, 0.5, 1e-6
+    law = bond_params(system.n_contacts, kn=kn / 4, kt=kt / 4, tensile=0.0, cohesion=0.0, tan_phi=mu)
+    eigen = jnp.stack([law.kn * gap, jnp.zeros(system.n_contacts)], axis=-1)
+    presc = np.zeros((3, 2, 3))
+    presc[0, 1, 0] = -0.5 * gap
+    presc[1, 1, 0] = -3.0 * gap
+    presc[2, 1, 0], presc[2, 1, 1] = -3.0 * gap, 10.0 * mu * kn * 2.0 * gap / kt
+    result = run_spfc(system, law, LoadPath(jnp.zeros(presc.shape), jnp.asarray(presc)), eigen=eigen,
+                      solver="secant")
+    N, Q = np.asarray(result.force).sum(axis=1).T
+    assert bool(np.asarray(result.converged).all())
+    assert abs(N[0]) <= 1e-5 * kn * gap  # the residual stiffness only
+    assert N[1] == pytest.approx(-kn * 2.0 * gap, rel=1e-9)
+    assert N[2] == pytest.approx(-kn * 2.0 * gap, rel=1e-9)
+    assert abs(Q[2]) == pytest.approx(mu * kn * 2.0 * gap, rel=1e-5)
 
 
 def test_grains_are_connected_clusters_of_at_most_size_disks():

@@ -117,8 +117,11 @@ class SPFCSystem(eqx.Module):
         return scaled.reshape(self.n_bodies, self.dpb) * force_scale
 
     def stiffness_blocks(self, k: Float[Array, "nc 2"]) -> Float[Array, "nc m m"]:
-        """Per-contact ``B^T diag(k_n, k_t) B`` in scaled units (eq. 13, 16)."""
-        return jnp.einsum("cra,cr,crb->cab", self.b, k * self.mask[:, None], self.b)
+        """Per-contact ``B^T diag(k_n, k_t) B`` in scaled units (eq. 13, 16), as the sum of
+        the normal and tangential rows' outer products: XLA runs an ``einsum`` over 10^6
+        contacts as that many tiny matrix products, 3x slower."""
+        kb = self.b * (k * self.mask[:, None])[:, :, None]
+        return sum(kb[:, r, :, None] * self.b[:, r, None, :] for r in range(self.b.shape[1]))
 
     def external_forces(self, params: SPFCParams) -> Float[Array, "nb dpb"]:
         """Point loads plus volume weight (only traced when the scene has gravity)."""
