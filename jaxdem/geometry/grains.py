@@ -11,7 +11,8 @@ only where it can crack.
 
 :func:`grain_clusters` groups the disks by seeded greedy aggregation over the bond graph:
 in the order of NumPy's ``default_rng(seed).permutation``, every disk not yet in a grain
-starts one and takes its bonded neighbours that are not yet in one, up to ``size`` disks.
+starts one and grows it breadth-first through bonds to disks not yet in one (its
+neighbours, then theirs), up to ``size`` disks.
 The result depends on the topology and the seed only, not on the machine.
 :func:`inner_bonds` marks the contacts inside a grain (for ``breakable`` masks, or
 strengths raised beyond reach).
@@ -46,9 +47,13 @@ def grain_clusters(topology: ContactTopology, size: int, seed: int = 0) -> np.nd
     for d in np.random.default_rng(seed).permutation(n):
         if grain[d] >= 0:
             continue
-        grain[d] = count
-        free = [e for e in neighbours[start[d]: start[d + 1]] if grain[e] < 0][: int(size) - 1]
-        grain[free] = count
+        grain[d], members, at = count, [d], 0
+        while at < len(members) and len(members) < size:  # breadth-first
+            for e in neighbours[start[members[at]]: start[members[at] + 1]]:
+                if grain[e] < 0 and len(members) < size:
+                    grain[e] = count
+                    members.append(e)
+            at += 1
         count += 1
     return grain
 

@@ -165,8 +165,11 @@ class VCycle:
     On every level but the coarsest: a forward Gauss-Seidel sweep from zero, the
     residual, restriction, the level below, prolongation, a backward sweep (the
     forward one's adjoint, so the cycle is a symmetric operator, as CG needs); on the
-    coarsest, pyamg's sparse LU. pyamg's own ``aspreconditioner`` computes two
-    fine-level residuals per application that a preconditioner does not need.
+    coarsest, pyamg's sparse LU. A forward sweep from zero solves ``(D + L) x = b``, so
+    its residual is ``-U x`` with ``U`` the strict upper triangle: half a product (kept
+    per level; 0.3 s to build at 10^6 DOF, 0.2-0.4 s saved per 29-iteration solve).
+    pyamg's own ``aspreconditioner`` computes two fine-level residuals per application
+    that a preconditioner does not need.
 
     The levels run in float32 where the fine diagonal spans less than
     ``FLOAT32_DIAGONAL_RANGE`` (a preconditioner only has to be close; the Krylov
@@ -181,7 +184,8 @@ class VCycle:
     packing, range 12): pyamg's cycle (symmetric sweeps) 6.5 s and 23 iterations; this
     cycle with symmetric sweeps in float64 5.2 s, in float32 4.2-4.7 s (23 iterations,
     answers 4e-14 apart); with forward/backward sweeps in float32 3.8 s (29 iterations
-    at two thirds of the cost each)."""
+    at two thirds of the cost each); with the ``-U x`` residual 2.9-3.0 s against
+    3.2-3.5 s in the same run."""
 
     def __init__(self, ml, dtype=None):
         if dtype is None:
@@ -189,7 +193,8 @@ class VCycle:
             well_scaled = diagonal.max() < FLOAT32_DIAGONAL_RANGE * diagonal.min()
             dtype = np.float32 if well_scaled else np.float64
         self.dtype = np.dtype(dtype)
-        self.levels = [(lv.A.astype(dtype), lv.P.astype(dtype), lv.R.astype(dtype)) for lv in ml.levels[:-1]]
+        self.levels = [(A, scipy.sparse.triu(A, k=1, format="csr"), lv.P.astype(dtype), lv.R.astype(dtype))
+                       for lv in ml.levels[:-1] for A in [lv.A.astype(dtype)]]
         self.coarse_A, self.coarse_solve = ml.levels[-1].A, ml.coarse_solver
         self.n = ml.levels[0].A.shape[0]
         self.operator_complexity = float(ml.operator_complexity())
@@ -199,10 +204,10 @@ class VCycle:
 
         if level == len(self.levels):
             return self.coarse_solve(self.coarse_A, b.astype(np.float64)).astype(self.dtype)
-        A, P, R = self.levels[level]
+        A, U, P, R = self.levels[level]
         x = np.zeros_like(b)
         gauss_seidel(A, x, b, iterations=1, sweep="forward")
-        x += P @ self._cycle(level + 1, R @ (b - A @ x))
+        x += P @ self._cycle(level + 1, R @ -(U @ x))
         gauss_seidel(A, x, b, iterations=1, sweep="backward")
         return x
 
