@@ -40,9 +40,10 @@ METHODS = ("auto", "cholesky", "direct", "cg", "amg", "amg_jax")
 SCENE_METHODS = METHODS[:-1]  # "amg_jax" needs a hierarchy attached in Python (amg.attach_amg)
 # above this many DOFs "auto" picks "amg" for symmetric systems on CPU. Measured
 # (benchmarks/bench_amg.py, forward + gradient, set-up included): AMG is faster than
-# CHOLMOD from 3e4 DOF on lattices, but only from ~2e5 on random packings (fewer contacts
-# per disk, so sparser factors: at 1.4e5 CHOLMOD 1.9 s, AMG 2.0 s; at 3.1e5 5.0 s and 4.2 s)
-AMG_MIN_DOF = 200_000
+# CHOLMOD from 3e4 DOF on lattices, but only from ~1e5 on random packings (fewer contacts
+# per disk, so sparser factors: at 1.4e5 CHOLMOD 1.6-1.9 s, AMG 1.3-2.0 s in two runs;
+# at 3.1e5 4.7-5.0 s and 3.1-4.2 s)
+AMG_MIN_DOF = 150_000
 
 
 def default_method(symmetric: bool = True, pattern: SparsePattern | None = None) -> str:
