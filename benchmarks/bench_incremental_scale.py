@@ -16,7 +16,8 @@ displacement increments into cracking, two solvers:
 Compile time is separate; the answers are compared (largest DOF difference to KLU's,
 relative).
 
-Writes ``results/incremental_scale.json``. Run: ``python benchmarks/bench_incremental_scale.py``.
+Writes ``results/incremental_scale.json`` (rows of cases not rerun are kept). Run:
+``python benchmarks/bench_incremental_scale.py [--solvers secant] [--tiles 1 2 3]``.
 """
 
 from __future__ import annotations
@@ -61,7 +62,10 @@ def main():
     parser.add_argument("--solvers", nargs="+", default=["secant", "newton"], choices=["secant", "newton"])
     parser.add_argument("--out", type=Path, default=HERE / "results")
     args = parser.parse_args()
-    rows = []
+    path = args.out / "incremental_scale.json"
+    rerun = {(k, solver, linear) for k in args.tiles for solver in args.solvers for linear in args.linear}
+    rows = [r for r in (json.loads(path.read_text())["rows"] if path.exists() else [])
+            if (r["tiles"], r["solver"], r["linear"]) not in rerun]  # rows not rerun are kept
     print(f"{'disks':>7} {'dof':>7} {'solver':>7} {'linear':>9} {'compile s':>9} {'s/incr':>8} {'iter/incr':>9} "
           f"{'vs KLU':>9}")
     for k, solver in ((k, solver) for k in args.tiles for solver in args.solvers):
@@ -94,9 +98,10 @@ def main():
                   f"{row['s_per_increment']:>8.3f} "
                   f"{row['iterations_per_increment']:>9.1f} {row['vs_klu']:>9.1e}", flush=True)
     args.out.mkdir(parents=True, exist_ok=True)
-    (args.out / "incremental_scale.json").write_text(json.dumps({"benchmark": "incremental_at_scale", "steps": STEPS,
-                                                                 "newton_width": WIDTH, "rows": rows}, indent=2))
-    print(f"wrote {args.out / 'incremental_scale.json'}")
+    rows.sort(key=lambda r: (r["tiles"], r["solver"] == "newton"))
+    path.write_text(json.dumps({"benchmark": "incremental_at_scale", "steps": STEPS, "newton_width": WIDTH,
+                                "rows": rows}, indent=2))
+    print(f"wrote {path}")
 
 
 if __name__ == "__main__":

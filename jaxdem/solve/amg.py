@@ -82,7 +82,7 @@ PATTERN_SAMPLE = 97  # every how many-th index the pattern cache hashes (_entry)
 REBUILD_FACTOR = 2.0
 REBUILD_SLACK = 30  # about the cost of a set-up, in V-cycle iterations, at 1e5-1e6 DOF (bench_amg.py)
 CHECK_FACTOR = 10.0
-ILL_CONDITIONED_ITERATIONS = 300  # a well-posed assembly needs 13-23 (bench_amg.py); far more means cond >~ 1e9
+ILL_CONDITIONED_ITERATIONS = 300  # a well-posed assembly needs 18-30 (bench_amg.py); far more means cond >~ 1e9
 BACKWARD_TOL = {"float64": 1e-13, "float32": 5e-5}  # about 500 eps
 MAX_COARSE = 300  # unknowns on the coarsest level (sparse LU on the host, dense pseudo-inverse on the device)
 FLOAT32_DIAGONAL_RANGE = 1e3  # VCycle runs in float32 where max/min |diag K| is below (well-posed: 5-28 measured)
@@ -140,9 +140,9 @@ def setup_hierarchy(A, near_null, block: int):
     ``(n, k)`` as the modes to keep. They are exact rigid-body modes, so pyamg's
     candidate improvement (relaxation sweeps on them) is skipped. Afterwards every level
     is converted to CSR, for :class:`VCycle`'s point-wise smoothing (5x cheaper than
-    pyamg's block sweep). Measured at 10^6 DOF (lattice): set-up 2.4 s, 23 iterations;
-    energy-minimising smoothing cost 3x the set-up for 19 iterations, evolution
-    strength 3x for 14."""
+    pyamg's block sweep). Measured at 10^6 DOF (lattice): set-up 2.0-2.5 s, 23
+    iterations with symmetric Gauss-Seidel (29 with :class:`VCycle`'s sweeps);
+    energy-minimising smoothing cost 3x the set-up for 19, evolution strength 3x for 14."""
     import pyamg
 
     A = scipy.sparse.csr_matrix(A)
