@@ -62,9 +62,9 @@ def main():
     parser.add_argument("--solvers", nargs="+", default=["secant", "newton"], choices=["secant", "newton"])
     parser.add_argument("--out", type=Path, default=HERE / "results")
     args = parser.parse_args()
-    path = args.out / "incremental_scale.json"
+    store = args.out / "incremental_scale.json"
     rerun = {(k, solver, linear) for k in args.tiles for solver in args.solvers for linear in args.linear}
-    rows = [r for r in (json.loads(path.read_text())["rows"] if path.exists() else [])
+    rows = [r for r in (json.loads(store.read_text())["rows"] if store.exists() else [])
             if (r["tiles"], r["solver"], r["linear"]) not in rerun]  # rows not rerun are kept
     print(f"{'disks':>7} {'dof':>7} {'solver':>7} {'linear':>9} {'compile s':>9} {'s/incr':>8} {'iter/incr':>9} "
           f"{'vs KLU':>9}")
@@ -99,9 +99,9 @@ def main():
                   f"{row['iterations_per_increment']:>9.1f} {row['vs_klu']:>9.1e}", flush=True)
     args.out.mkdir(parents=True, exist_ok=True)
     rows.sort(key=lambda r: (r["tiles"], r["solver"] == "newton"))
-    path.write_text(json.dumps({"benchmark": "incremental_at_scale", "steps": STEPS, "newton_width": WIDTH,
+    store.write_text(json.dumps({"benchmark": "incremental_at_scale", "steps": STEPS, "newton_width": WIDTH,
                                 "rows": rows}, indent=2))
-    print(f"wrote {path}")
+    print(f"wrote {store}")
 
 
 if __name__ == "__main__":
