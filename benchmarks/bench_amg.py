@@ -113,13 +113,13 @@ def run_case(family, size, method, out):
         row["setup_s"] = time.perf_counter() - t0
     elif method == "amg":
         t0 = time.perf_counter()
-        ml = amg.VCycle(amg.setup_hierarchy(A, np.asarray(system.pattern.near_null), system.pattern.block))
+        cycle = amg.VCycle(amg.setup_hierarchy(A, np.asarray(system.pattern.near_null), system.pattern.block))
         row["setup_s"] = time.perf_counter() - t0
         t0 = time.perf_counter()
-        _, row["iterations"], row["converged"] = amg._pcg(ml, A, b, amg.default_tol(values.dtype), 1000)
+        _, row["iterations"], row["converged"] = amg._pcg(cycle, A, b, amg.default_tol(values.dtype), 1000)
         row["pcg_s"] = time.perf_counter() - t0
-        row["levels"], row["operator_complexity"] = len(ml.levels) + 1, ml.operator_complexity
-        del ml
+        row["levels"], row["operator_complexity"] = len(cycle.levels) + 1, cycle.operator_complexity
+        del cycle
     else:
         rows_, cols_ = np.asarray(system.pattern.rows), np.asarray(system.pattern.cols)
         t0 = time.perf_counter()

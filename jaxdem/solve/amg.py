@@ -193,8 +193,11 @@ class VCycle:
             well_scaled = diagonal.max() < FLOAT32_DIAGONAL_RANGE * diagonal.min()
             dtype = np.float32 if well_scaled else np.float64
         self.dtype = np.dtype(dtype)
-        self.levels = [(A, scipy.sparse.triu(A, k=1, format="csr"), lv.P.astype(dtype), lv.R.astype(dtype))
-                       for lv in ml.levels[:-1] for A in [lv.A.astype(dtype)]]
+        self.levels = []  # (A, its strict upper triangle U, P, R) of every level but the coarsest
+        for lv in ml.levels[:-1]:
+            A = lv.A.astype(dtype, copy=False)
+            self.levels.append((A, scipy.sparse.triu(A, k=1, format="csr"), lv.P.astype(dtype, copy=False),
+                                lv.R.astype(dtype, copy=False)))
         self.coarse_A, self.coarse_solve = ml.levels[-1].A, ml.coarse_solver
         self.n = ml.levels[0].A.shape[0]
         self.operator_complexity = float(ml.operator_complexity())
