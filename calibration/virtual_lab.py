@@ -135,15 +135,13 @@ def squeeze(system, unit, load, share, kn, kt, tensile, cohesion, tan_phi, strai
     a pure function of its arguments, so that an ensemble of systems padded to one shape
     runs it under one ``lax.map``. ``gap`` ``(nc,)``: installation gaps (length; 0 for
     none) of unbonded elements (zero strengths, :func:`jaxdem.geometry.slit_joints`),
-    as the eigenforces ``(k_n g, 0)`` of eq. (10-11): such an element carries nothing
-    until its surfaces have closed by ``g``, then compression ``k_n (closure - g)`` and
-    friction."""
-    from jaxdem.contact import bond_params
+    applied as eigenforces (:func:`jaxdem.contact.gap_eigenforces`)."""
+    from jaxdem.contact import bond_params, gap_eigenforces
     from jaxdem.solve.incremental import LoadPath, run_spfc
 
     law = bond_params(system.n_contacts, kn=share * kn, kt=share * kt, tensile=share * tensile,
                       cohesion=share * cohesion, tan_phi=tan_phi, width=width)
-    eigen = None if gap is None else jnp.stack([law.kn * gap, jnp.zeros_like(law.kn * gap)], axis=-1)
+    eigen = None if gap is None else gap_eigenforces(law.kn, gap)
     return run_spfc(system, law, LoadPath(load, strain * unit), eigen=eigen, stop_after_drop=PAST_PEAK)
 
 

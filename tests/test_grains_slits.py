@@ -14,7 +14,7 @@ import pytest
 
 import jaxdem as jd
 from calibration.material import Material
-from jaxdem.contact import bond_params
+from jaxdem.contact import bond_params, gap_eigenforces
 from jaxdem.errors import InvalidParameterError
 from jaxdem.solve.incremental import LoadPath, run_spfc
 
@@ -42,54 +42,52 @@ def test_slits_are_whole_joints_in_the_share_asked_from_the_seed_alone(elements)
         jd.geometry.slit_joints(joints, 1.0)
 
 
-def test_a_slit_joint_carries_compression_and_friction_but_no_tension():
-    """Two disks, a joint of 4 elements with zero strengths, moved by prescribed steps:
-    opened (no force but the residual), closed by 1e-6 (``k_n`` times the closure), then
-    sheared under that closure by ten times the stick limit (``|Q| = tan(phi) |N|``)."""
-    n = np.array([1.0, 0.0])
-    packing = jd.geometry.Packing(np.array([[0.0, 0.0], 2.0 * n]), np.array([1.0, 1.0]))
+KN, KT, MU = 1e9, 4e8, 0.5  # the two-disk joint's stiffnesses and friction
+
+
+def _two_disk_joint(steps, gap=None):
+    """Two unit disks, a joint of 4 elements with zero strengths (``KN, KT`` per joint,
+    friction ``MU``), the second disk moved by prescribed ``(normal, tangential)`` steps;
+    ``gap`` gives every element that installation gap. Returns the joint's summed element
+    forces ``N, Q`` per step, after checking that every step converged."""
+    packing = jd.geometry.Packing(np.array([[0.0, 0.0], [2.0, 0.0]]), np.array([1.0, 1.0]))
     joints = jd.geometry.flat_joints(jd.detect_contacts(packing), 4, 1.0)
     assert jd.geometry.slit_joints(joints, 0.9).all()  # one joint: round(0.9) of it is the whole joint
     system = jd.spfc_system(joints.topology, fixed=np.ones((2, 3), dtype=bool))
-    kn, kt, mu, closure = 1e9, 4e8, 0.5, 1e-6
-    law = bond_params(system.n_contacts, kn=kn / 4, kt=kt / 4, tensile=0.0, cohesion=0.0, tan_phi=mu)
-    presc = np.zeros((3, 2, 3))
-    presc[0, 1, 0] = 1e-6  # opened
-    presc[1, 1, 0] = -closure  # closed
-    presc[2, 1, 0], presc[2, 1, 1] = -closure, 10.0 * mu * kn * closure / kt  # sheared past the stick limit
-    result = run_spfc(system, law, LoadPath(jnp.zeros(presc.shape), jnp.asarray(presc)), solver="secant")
-    N, Q = np.asarray(result.force).sum(axis=1).T  # the joint's summed element forces per step
+    law = bond_params(system.n_contacts, kn=KN / 4, kt=KT / 4, tensile=0.0, cohesion=0.0, tan_phi=MU)
+    eigen = None if gap is None else gap_eigenforces(law.kn, jnp.full(system.n_contacts, gap))
+    presc = np.zeros((len(steps), 2, 3))
+    presc[:, 1, :2] = steps
+    result = run_spfc(system, law, LoadPath(jnp.zeros(presc.shape), jnp.asarray(presc)), eigen=eigen,
+                      solver="secant")
     assert bool(np.asarray(result.converged).all())
-    assert abs(N[0]) <= 1e-5 * kn * 1e-6  # the residual stiffness only
-    assert N[1] == pytest.approx(-kn * closure, rel=1e-9)
-    assert N[2] == pytest.approx(-kn * closure, rel=1e-9)
-    assert abs(Q[2]) == pytest.approx(mu * kn * closure, rel=1e-5)
+    return np.asarray(result.force).sum(axis=1).T
+
+
+def test_a_slit_joint_carries_compression_and_friction_but_no_tension():
+    """Opened (no force but the residual), closed by 1e-6 (``k_n`` times the closure), then
+    sheared under that closure by ten times the stick limit (``|Q| = tan(phi) |N|``)."""
+    closure = 1e-6
+    N, Q = _two_disk_joint([(1e-6, 0.0), (-closure, 0.0), (-closure, 10.0 * MU * KN * closure / KT)])
+    assert abs(N[0]) <= 1e-5 * KN * 1e-6  # the residual stiffness only
+    assert N[1] == pytest.approx(-KN * closure, rel=1e-9)
+    assert N[2] == pytest.approx(-KN * closure, rel=1e-9)
+    assert abs(Q[2]) == pytest.approx(MU * KN * closure, rel=1e-5)
 
 
 def test_a_gapped_joint_closes_its_gap_before_it_carries_compression():
-    """The same joint with an installation gap ``g`` (eigenforces ``(k_n g, 0)`` per element,
+    """The same joint with an installation gap ``g`` (:func:`jaxdem.contact.gap_eigenforces`,
     as ``calibration.virtual_lab.squeeze`` applies them): closed by ``g / 2`` it carries
     nothing but the residual, closed by ``3 g`` it carries ``k_n (3 g - g)``, and sheared
-    there by ten times the stick limit, ``tan(phi)`` times that."""
-    n = np.array([1.0, 0.0])
-    packing = jd.geometry.Packing(np.array([[0.0, 0.0], 2.0 * n]), np.array([1.0, 1.0]))
-    joints = jd.geometry.flat_joints(jd.detect_contacts(packing), 4, 1.0)
-    system = jd.spfc_system(joints.topology, fixed=np.ones((2, 3), dtype=bool))
-    kn, kt, mu, gap = 1e9, 4e8, 0.5, 1e-6
-    law = bond_params(system.n_contacts, kn=kn / 4, kt=kt / 4, tensile=0.0, cohesion=0.0, tan_phi=mu)
-    eigen = jnp.stack([law.kn * gap, jnp.zeros(system.n_contacts)], axis=-1)
-    presc = np.zeros((3, 2, 3))
-    presc[0, 1, 0] = -0.5 * gap
-    presc[1, 1, 0] = -3.0 * gap
-    presc[2, 1, 0], presc[2, 1, 1] = -3.0 * gap, 10.0 * mu * kn * 2.0 * gap / kt
-    result = run_spfc(system, law, LoadPath(jnp.zeros(presc.shape), jnp.asarray(presc)), eigen=eigen,
-                      solver="secant")
-    N, Q = np.asarray(result.force).sum(axis=1).T
-    assert bool(np.asarray(result.converged).all())
-    assert abs(N[0]) <= 1e-5 * kn * gap  # the residual stiffness only
-    assert N[1] == pytest.approx(-kn * 2.0 * gap, rel=1e-9)
-    assert N[2] == pytest.approx(-kn * 2.0 * gap, rel=1e-9)
-    assert abs(Q[2]) == pytest.approx(mu * kn * 2.0 * gap, rel=1e-5)
+    there by ten times the stick limit, ``tan(phi)`` times that. A negative gap is refused."""
+    gap = 1e-6
+    N, Q = _two_disk_joint([(-0.5 * gap, 0.0), (-3.0 * gap, 0.0), (-3.0 * gap, 10.0 * MU * KN * 2.0 * gap / KT)], gap)
+    assert abs(N[0]) <= 1e-5 * KN * gap  # the residual stiffness only
+    assert N[1] == pytest.approx(-KN * 2.0 * gap, rel=1e-9)
+    assert N[2] == pytest.approx(-KN * 2.0 * gap, rel=1e-9)
+    assert abs(Q[2]) == pytest.approx(MU * KN * 2.0 * gap, rel=1e-5)
+    with pytest.raises(InvalidParameterError, match="gap must be finite and non-negative"):
+        gap_eigenforces(KN, -gap)
 
 
 def test_grains_are_connected_clusters_of_at_most_size_disks():

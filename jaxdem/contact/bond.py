@@ -176,6 +176,17 @@ def check_law_values(**values) -> None:
                 f"contact law parameter {name} must be finite and {'positive' if positive else 'non-negative'}")
 
 
+def gap_eigenforces(kn, gap) -> Float[Array, "... 2"]:
+    """The eigenforces ``(k_n g, 0)`` (eq. 10-11) that give an element with zero strengths
+    an installation gap ``g`` (length, >= 0; the flat-joint model's gapped contacts): its
+    trial normal force is ``k_n (Delta_n + g)``, so it carries nothing until its surfaces
+    have closed by ``g``, then compression ``k_n (closure - g)`` and friction. A concrete
+    negative or non-finite gap is an :class:`~jaxdem.errors.InvalidParameterError`."""
+    check_law_values(gap=gap)
+    normal = jnp.asarray(kn) * jnp.asarray(gap)
+    return jnp.stack([normal, jnp.zeros_like(normal)], axis=-1)
+
+
 def bond_params(n: int, kn, kt, tensile, cohesion, tan_phi=0.0, tan_phi_r=None, width=0.0,
                 residual=RESIDUAL, exponent=None, delta_ref=None, k0=None, shear_breaks=True,
                 cohesion_in_tension=True, dtype=jnp.float64) -> BondParams:

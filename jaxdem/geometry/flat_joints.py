@@ -119,11 +119,12 @@ def slit_joints(joints: FlatJoints, fraction: float, seed: int = 0, eligible=Non
     and cohesion: the bond law of the incremental runs then breaks them at the first
     demand (a vanished strength counts as broken), and they act as closed or open cracks
     from the first increment. With an installation gap (the flat-joint model's gapped
-    contacts) they are open cracks until the gap has closed: eigenforces ``(k_n g, 0)``
-    per element (eq. 10-11; ``calibration.virtual_lab.squeeze`` takes ``gap``). Joints of
-    ``eligible`` elements (default every disk-disk joint; a glued platen's own bonds
-    should be left out) are drawn without replacement by NumPy's ``default_rng(seed)``,
-    so the choice depends on the topology and the seed only, not on the machine."""
+    contacts) they are open cracks until the gap has closed: give them the eigenforces of
+    :func:`jaxdem.contact.gap_eigenforces` (``calibration.virtual_lab.squeeze`` takes
+    ``gap``). Joints of ``eligible`` elements (default every disk-disk joint; a glued
+    platen's own bonds should be left out) are drawn without replacement by NumPy's
+    ``default_rng(seed)``, so the choice depends on the topology and the seed only, not
+    on the machine."""
     if not 0.0 <= fraction < 1.0:
         raise InvalidParameterError(f"the slit fraction must lie in [0, 1), got {fraction}")
     disk = joints.radius > 0.0
