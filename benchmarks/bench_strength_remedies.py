@@ -25,12 +25,18 @@ rectangles and Brazilian discs of ``--disks`` disks, ``--packings`` packings eac
   clamp a split disc's halves, which then go on carrying load as two columns; sliding
   ones let them part (``platens`` of the platen tests).
 
-The strengths are the peaks of the paper's secant iteration (hard law, non-holonomic
-friction on closed cracks) on a platen path located per test (coarse path to 10, or
-30, failure strains, then 1 % steps around the peak): the exact brittle search's
-holonomic crack states cycle in most compression tests with joints, slits or grains, so
-its peaks there are lower bounds. Every value is a mean +- std over the packings; the
-seeds of slits, strength fields and grains are the packing's index.
+The strengths are the peaks of the incremental platen tests (the bond law smoothed over
+5 % of its strength, Newton with the secant iteration as fallback, friction on closed
+cracks) on a platen path located per test (coarse path to 10, or 30, failure strains,
+then 1 % steps around the peak): the exact brittle search's holonomic crack states
+cycle in most compression tests with joints, slits or grains, so its peaks there are
+lower bounds. An increment that neither solver converges (a cascade of breaks, a slab
+sliding off a side) gets dynamic relaxation (:data:`calibration.virtual_lab.RELAX`
+steps), so that a run ends where its load drops, not at its first hard increment; a
+row records its ``relax`` steps (rows without it were measured before, and stopped
+there). Every value
+is a mean +- std over the packings; the seeds of slits, strength fields and grains are
+the packing's index.
 
 Writes ``results/strength_remedies.{json,png}``. Run:
 ``python benchmarks/bench_strength_remedies.py [--disks 250] [--packings 8] [--only NAME ...]``.
@@ -48,7 +54,7 @@ import numpy as np
 
 import jaxdem as jd
 from calibration.material import Material
-from calibration.virtual_lab import brazilian_test, failure_strain, glued_platens, uniaxial_test
+from calibration.virtual_lab import RELAX, brazilian_test, failure_strain, glued_platens, uniaxial_test
 
 HERE = Path(__file__).parent
 LAW = (9.2424e10, 3.2019e10, 1.9862e5, 4.5384e5, 0.5)  # the main job's springs and bonds (N/m, N/m, N, N, -)
@@ -151,7 +157,7 @@ def row(material, name, n, seeds):
     cohesion = remedy.get("cohesion", LAW[3] / LAW[2]) * tensile
     reach = remedy.get("range", material.bond_gap)  # the largest gap bonded, in mean radii
     out, t0 = {"name": name, "elements": elements, "width": width, "remedy": remedy, "disks": n,
-               "packings": len(seeds)}, time.perf_counter()
+               "packings": len(seeds), "relax": RELAX}, time.perf_counter()
     for kind, make, key in (("rectangle", uniaxial_test, "UCS"), ("disc", brazilian_test, "BTS")):
         values, bracketed, coordination, broken = [], 0, [], []
         platens = remedy.get("bts_platens", "glued") if kind == "disc" else "glued"

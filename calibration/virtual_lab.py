@@ -40,6 +40,7 @@ def periodic_elastic_test(topology):
 
 
 PAST_PEAK = 0.2  # a platen run stops when its load has fallen this fraction below its peak
+RELAX = 20_000  # dynamic-relaxation steps of an increment that Newton and the secant iteration fail
 
 
 PLATENS = ("glued", "sliding")
@@ -151,21 +152,30 @@ def _platen_run(specimen, bond_gap, width, fractions, confinement=0.0, capacity=
     return run, top, height, (system, unit, load, share, spans)
 
 
-def squeeze(system, unit, load, share, spans, kn, kt, tensile, cohesion, tan_phi, strain, width, gap=None):
+def squeeze(system, unit, load, share, spans, kn, kt, tensile, cohesion, tan_phi, strain, width, gap=None,
+            relax: int = RELAX):
     """The incremental run of :func:`_platen_run` on one system: the prescribed ``strain *
     unit`` path with the side ``load``, each contact holding its ``share`` of the bond law
     and spanning its gap in ``spans`` (``BondParams.gap``; ``None``: none);
     a pure function of its arguments, so that an ensemble of systems padded to one shape
     runs it under one ``lax.map``. ``gap`` ``(nc,)``: installation gaps (length; 0 for
     none) of unbonded elements (zero strengths, :func:`jaxdem.geometry.slit_joints`),
-    applied as eigenforces (:func:`jaxdem.contact.gap_eigenforces`)."""
+    applied as eigenforces (:func:`jaxdem.contact.gap_eigenforces`).
+
+    An increment that Newton and the secant iteration fail (a cascade of breaks, a slab
+    sliding off a side) gets ``relax`` steps of dynamic relaxation, and fragments may move
+    away without ending the run, so that only the load's drop past the peak ends it
+    (``relax``, ``max_increment`` of :func:`~jaxdem.solve.incremental.run_increments`).
+    Without (``relax = 0``), a run ended at the first such increment, and its peak was that
+    increment's load, not the specimen's strength."""
     from jaxdem.contact import bond_params, gap_eigenforces
-    from jaxdem.solve.incremental import LoadPath, run_spfc
+    from jaxdem.solve.incremental import MAX_INCREMENT, LoadPath, run_spfc
 
     law = bond_params(system.n_contacts, kn=share * kn, kt=share * kt, tensile=share * tensile,
                       cohesion=share * cohesion, tan_phi=tan_phi, width=width, gap=spans)
     eigen = None if gap is None else gap_eigenforces(law.kn, gap)
-    return run_spfc(system, law, LoadPath(load, strain * unit), eigen=eigen, stop_after_drop=PAST_PEAK)
+    return run_spfc(system, law, LoadPath(load, strain * unit), eigen=eigen, stop_after_drop=PAST_PEAK,
+                    relax=relax, max_increment=None if relax else MAX_INCREMENT)
 
 
 def failure_strain(kn, tensile, cohesion, radius=1.0):

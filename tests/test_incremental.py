@@ -194,3 +194,27 @@ def test_float32_incremental_runs_are_refused_by_name():
                             fixed=np.asarray(~system.free).reshape(3, 3), dtype=jnp.float32)
     with pytest.raises(ValueError, match="float64"):
         run_spfc(single, _chain_law(), path)
+
+
+def test_dynamic_relaxation_reaches_the_equilibrium_newton_finds():
+    # one Newton and ten secant iterations do not converge as the smoothed weak bond softens:
+    # dynamic relaxation (relax=) then carries each increment to equilibrium
+    system, path = chain(steps=21, stretch=4e-3)
+    law = _chain_law(1e-1)
+    newton = run_spfc(system, law, path)
+    starved = run_spfc(system, law, path, max_iter=1)
+    relaxed = run_spfc(system, law, path, max_iter=1, relax=20_000)
+    assert np.asarray(newton.converged).all() and not np.asarray(starved.converged).all()
+    assert np.asarray(relaxed.converged).all() and np.asarray(relaxed.residual).max() <= 1e-10
+    assert np.asarray(relaxed.iterations).max() > 12  # the relaxation steps count
+    scale = np.abs(np.asarray(newton.U)).max()
+    error = np.abs(np.asarray(relaxed.U) - np.asarray(newton.U)).max(axis=(1, 2)) / scale
+    elastic = np.asarray(newton.intact[:, 0]) > 0.99
+    # measured: 2.4e-13 before the softening; 5.8e-4 after it, the damage of the relaxation's
+    # dynamic overshoot (cut springs stay cut): the weak bond at 0.9413 intact, not 0.9453
+    assert error[elastic].max() < 1e-12 and error.max() < 1e-3
+    # the same end, the weak bond cut; the overshoot of its cut damages the strong bond too:
+    # measured 0.970 intact against Newton's 0.987
+    np.testing.assert_allclose(np.asarray(relaxed.intact[-1]), np.asarray(newton.intact[-1]), atol=0.02)
+    # where Newton converges the relaxation is never entered: the same run to the bit
+    np.testing.assert_array_equal(np.asarray(run_spfc(system, law, path, relax=20_000).U), np.asarray(newton.U))

@@ -10,7 +10,7 @@ import pytest
 import jaxdem as jd
 from calibration import Parameter, ParameterSet, fit
 from calibration.virtual_lab import (
-    biaxial_test, brazilian_test, first_crack_bts, periodic_elastic_test, uniaxial_test,
+    PAST_PEAK, biaxial_test, brazilian_test, failure_strain, first_crack_bts, periodic_elastic_test, uniaxial_test,
 )
 from helpers import shipped_cell, shipped_packing
 from jaxdem.errors import InvalidParameterError
@@ -121,3 +121,30 @@ def test_fit_of_a_random_packing_to_lab_E_and_nu():
     achieved = np.asarray(elastic(result.values["kn"], result.values["kt"]))
     assert np.abs(achieved / np.asarray(target) - 1.0).max() < 1e-8  # measured
     assert result.evaluations < 40
+
+
+def test_a_platen_run_goes_on_through_a_cascade_to_the_load_drop():
+    # bonds across gaps with c = 10 N+: a 120-disk rectangle whose runs without dynamic
+    # relaxation ended where an increment's cascade failed to converge, the load still rising
+    from calibration.material import Material
+    from calibration.virtual_lab import _platen_run, squeeze
+
+    material = Material()
+    specimen = material.strength_specimens("rectangle", 120, material.seeds[2:3])[0][0]
+    kn, kt, tensile, tan_phi = 9.2424e10, 3.2019e10, 1.9862e5, 0.5  # the main job's springs
+    run, top, _, parts = _platen_run(specimen, 1.0, 0.05, np.linspace(0.0, 1.0, 101), span_gaps=True)
+    strain = 10.0 * failure_strain(kn, tensile, 10.0 * tensile, float(specimen.packing.r.mean()))
+    bonds = (kn, kt, tensile, 10.0 * tensile, tan_phi, strain)
+    relaxed, plain = run(*bonds), squeeze(*parts, *bonds, 0.05, relax=0)
+    load = {name: -np.asarray(r.reaction[:, top, 1]).sum(axis=1) for name, r in (("relaxed", relaxed), ("plain", plain))}
+    ok = np.asarray(relaxed.converged)
+    last = int(np.flatnonzero(ok)[-1])
+    peak = load["relaxed"][ok].max()
+    # measured: plain fails at increment 5, at 8.7 MN/m and rising; relaxed runs to increment 18,
+    # 25 % below its peak of 31.6 MN/m
+    assert load["relaxed"][last] < (1.0 - PAST_PEAK) * peak  # ended by the load's drop
+    assert np.asarray(relaxed.residual)[ok].max() <= 1e-10 and np.asarray(relaxed.iterations).max() > 550
+    failed = plain.failed_at()
+    assert failed > 0 and peak > load["plain"][:failed].max()
+    # up to the plain run's first failed increment, the same run
+    np.testing.assert_array_equal(np.asarray(relaxed.U[:failed]), np.asarray(plain.U[:failed]))

@@ -26,6 +26,11 @@ the increments. Every increment starts from a tangent predictor
   paper's gradual removal. Not differentiated (the hard law has no useful
   gradient); its outputs carry ``stop_gradient``.
 
+Where both fail, a cascade of breaks or a frictional slide that has no nearby
+equilibrium for Newton's tangent and makes the secant iteration cycle, ``relax``
+steps of dynamic relaxation (:func:`_relax`: explicit damped dynamics to rest, as
+PFC reaches a static state) can follow, then a Newton polish.
+
 Loss of equilibrium (load control past the peak, snap-back, an assembly that has
 fallen apart) shows as an increment that does not converge, or that balances
 only through the residual stiffness of cut springs, which moves a free DOF by more
@@ -55,6 +60,7 @@ from .static import constrained_solve, reduce_to_free
 LINE_SEARCH = 2.0 ** -np.arange(8.0)  # step lengths tried by Newton's line search
 FIRST_ATTEMPT = 12  # Newton iterations before the secant fallback takes over
 MAX_INCREMENT = 0.1  # largest free-DOF change per increment (mean radii, radians): beyond it, a collapse
+LOCAL_DAMPING = 0.7  # PFC's local damping of dynamic relaxation (force fraction against the velocity)
 REGULARISER = 1e-10  # added to the free diagonal, relative to its largest entry
 
 
@@ -266,45 +272,109 @@ def _newton(model, tol, max_iter, u0, state, law, f, linear="direct"):
     return u, res, it
 
 
-def _newton_with_fallback(model, tol, max_iter, u0, state, law, f, linear="direct"):
+def _newton_with_fallback(model, tol, max_iter, u0, state, law, f, linear="direct", relax=0):
     """Newton; where it stalls (a steep smoothed softening, w << increment), the secant
-    iteration crosses the jump and Newton polishes its answer. The first attempt gets
-    at most ``FIRST_ATTEMPT`` iterations: converging increments need 1-3."""
+    iteration crosses the jump and Newton polishes its answer; where that fails too and
+    ``relax > 0``, dynamic relaxation (:func:`_relax`, at most ``relax`` steps) crosses
+    it, and Newton polishes again. ``(u, res, iterations, kappa)``: ``kappa`` is the
+    damage the solution stands on, the increment's start but after a relaxation (whose
+    cuts stay cut). The first attempt gets at most ``FIRST_ATTEMPT`` iterations:
+    converging increments need 1-3."""
     u, res, it = _newton(model, tol, min(max_iter, FIRST_ATTEMPT), u0, state, law, f, linear)
 
     def fallback(_):
         across, _, n_secant, _ = _secant(model, tol, 10 * max_iter, 1.0, u0, state, law, f, linear)
         u2, res2, n_newton = _newton(model, tol, max_iter, across, state, law, f, linear)
-        return u2, res2, it + n_secant + n_newton
+        return _relaxed(model, tol, max_iter, relax, u0, state, law, f, linear, u2, res2, it + n_secant + n_newton)
 
-    return jax.lax.cond(res <= tol, lambda _: (u, res, it), fallback, None)
+    return jax.lax.cond(res <= tol, lambda _: (u, res, it, state.kappa), fallback, None)
 
 
-def _increment(tol, max_iter, linear="direct"):
-    """The Newton increment ``(model, u0, state, law, f) -> (u, residual, iterations)``
-    with an implicit (adjoint) gradient: one transposed solve with the converged
-    tangent, then the vector-Jacobian product of ``R`` with respect to the inputs
-    (the model too: FHEM cell stiffnesses depend on ``nu``)."""
+def _relaxed(model, tol, max_iter, relax, u0, state, law, f, linear, u, res, it):
+    """``(u, res, it, kappa)``: as given, on the start's damage, where they converged or
+    ``relax = 0``; else dynamic relaxation from ``u0`` (:func:`_relax`) and a Newton polish
+    on the damage it reached."""
+    if not relax:
+        return u, res, it, state.kappa
+
+    def relaxation(_):
+        u_dr, _, n_dr, kappa = _relax(model, tol, relax, u0, state, law, f)
+        reached = ContactState(kappa, state.slip)
+        u_nt, res_nt, n_nt = _newton(model, tol, max_iter, u_dr, reached, law, f, linear)
+        return u_nt, res_nt, it + n_dr + n_nt, kappa
+
+    return jax.lax.cond(res <= tol, lambda _: (u, res, it, state.kappa), relaxation, None)
+
+
+def _relax(model, tol, max_iter, u0, state, law, f):
+    """Dynamic relaxation of one increment: the free DOFs move as fictitious masses under
+    the out-of-balance forces ``-R(u)``, with the local non-viscous damping of PFC
+    (:data:`LOCAL_DAMPING`), from ``u0`` until ``|R|`` meets ``tol`` (:func:`_relative`) or
+    ``max_iter`` steps; ``(u, res, steps, kappa)``. Springs cut during the steps stay cut,
+    as in the secant iteration's gradual removal (``kappa`` only grows; the slip is the
+    increment's start): without that, a bond that a rebound brings back below its
+    strength heals, and a cascade cycles without end (measured: no convergence in
+    4e5 steps where this converges in 2e3). The price is the damage of the dynamic
+    overshoot, which the static path would not reach: 4e-4 of the displacement in the
+    softening increments of a smoothed two-bond chain. It needs no stiffness to be
+    regular or descending: it crosses a local snap-back, a frictional slide or a
+    mechanism (a slab splitting off a free face) dynamically, as an explicit DEM does,
+    and comes to rest where they stop. Masses: half the absolute row sums of the intact
+    elastic stiffness (Gershgorin), so that a unit time step is stable for every state
+    the springs can reach, whose stiffness is at most the intact one."""
+    k_diag = jnp.stack([law.kn, law.kt], axis=1) * jnp.ones((model.n_contacts, 2))
+    elastic = _assemble(model, _contact_blocks(model, jax.vmap(jnp.diag)(k_diag)))
+    rows = jax.ops.segment_sum(jnp.abs(elastic), model.pattern.rows, num_segments=model.n_dof)
+    mass = jnp.where(rows > 0, 0.5 * rows, 1.0)
+
+    def iterate(carry):  # the residual is that of `at`, the DOFs before this step's move
+        _, u, v, kappa, _, it = carry
+        F, new = _forces(model, u, ContactState(kappa, state.slip), law)
+        r = _internal(model, u, F) - f
+        push = jnp.where(model.free, -r, 0.0)
+        v = v + (push - LOCAL_DAMPING * jnp.abs(push) * jnp.sign(v)) / mass
+        return u, u + v, v, jnp.maximum(kappa, new.kappa), _relative(model, r, f, u), it + 1
+
+    def cond(carry):
+        *_, res, it = carry
+        return (res > tol) & (it < max_iter) & jnp.isfinite(res)
+
+    at, _, _, kappa, res, it = jax.lax.while_loop(
+        cond, iterate, (u0, u0, jnp.zeros_like(u0), state.kappa, jnp.asarray(1e30, u0.dtype), 0))
+    return at, res, it, kappa
+
+
+def _increment(tol, max_iter, linear="direct", relax=0):
+    """The Newton increment ``(model, u0, state, law, f) -> (u, residual, iterations,
+    kappa)`` (:func:`_newton_with_fallback`) with an implicit (adjoint) gradient: one
+    transposed solve with the converged tangent, then the vector-Jacobian product of
+    ``R`` with respect to the inputs (the model too: FHEM cell stiffnesses depend on
+    ``nu``). Damage a relaxation reached enters as data, not differentiated."""
 
     @eqx.filter_custom_vjp
     def solve(inputs):
-        return _newton_with_fallback(inputs[0], tol, max_iter, *inputs[1:], linear)
+        return _newton_with_fallback(inputs[0], tol, max_iter, *inputs[1:], linear, relax)
 
     @solve.def_fwd
     def fwd(perturbed, inputs):
-        out = _newton_with_fallback(inputs[0], tol, max_iter, *inputs[1:], linear)
-        return out, out[0]
+        out = _newton_with_fallback(inputs[0], tol, max_iter, *inputs[1:], linear, relax)
+        return out, (out[0], out[3])
 
     @solve.def_bwd
-    def bwd(u, cotangent, perturbed, inputs):
+    def bwd(saved, cotangent, perturbed, inputs):
+        u, reached = saved
         model, u0, state, law, f = inputs
         u_cot = cotangent[0]
         u_bar = jnp.where(model.free, u_cot, 0.0)
-        values = _reduced(model, _tangent(model, u, state, law))
+
+        def on_reached(s):  # the start's damage, or the relaxation's where it went further
+            return ContactState(jnp.where(reached > s.kappa, reached, s.kappa), s.slip)
+
+        values = _reduced(model, _tangent(model, u, on_reached(state), law))
         lam = linear_solve(model.pattern, values, u_bar, _tangent_method(linear), symmetric=False, transpose=True)
 
         def residual(m, v, s, p, g):  # u's prescribed entries are u0's
-            return jnp.where(m.free, _residual(m, jnp.where(m.free, u, v), s, p, g), 0.0)
+            return jnp.where(m.free, _residual(m, jnp.where(m.free, u, v), on_reached(s), p, g), 0.0)
 
         _, vjp = eqx.filter_vjp(residual, model, u0, state, law, f)
         m_bar, u0_bar, s_bar, law_bar, f_bar = vjp(-lam)
@@ -368,7 +438,9 @@ def _secant(model, tol, max_iter, omega, u0, state, law, f, linear="direct"):
 def run_increments(model: ContactModel, law: BondParams, path: LoadPath, solver: str = "newton",
                    tol: float = 1e-10, max_iter: int = 50, omega: float = 1.0,
                    state: ContactState | None = None, stop_after_drop: float | None = None,
-                   u_start=None, peak_start=0.0, direction=None, linear: str = "direct") -> IncrementalResult:
+                   u_start=None, peak_start=0.0, direction=None, linear: str = "direct",
+                   relax: int = 0,
+                   max_increment: float | None = MAX_INCREMENT) -> IncrementalResult:
     """Run ``path`` on ``model`` with the contact ``law`` (module docstring).
 
     **Arguments:**
@@ -394,6 +466,14 @@ def run_increments(model: ContactModel, law: BondParams, path: LoadPath, solver:
       iterations and increments while it serves). The tangent systems (the predictor,
       Newton and its adjoint; non-symmetric with friction) use GMRES on the same
       hierarchy with ``"amg"``, KLU otherwise.
+    - `relax`: where Newton and the secant iteration both fail, at most this many steps
+      of dynamic relaxation (:func:`_relax`), then a Newton polish; ``0`` (default): none.
+    - `max_increment`: the largest change of a free DOF from the predictor in one
+      increment (mean radii or cell sides, radians) beyond which a converged increment
+      counts as a collapse (module docstring); ``None``: no such check, for a
+      displacement-controlled test whose loose fragments (a slab split off a free face)
+      may move away while the rest carries the load, and whose collapse shows as the
+      drop of `stop_after_drop`.
     - `stop_after_drop`: stop once the supports' load has fallen by this fraction below
       its largest value so far (past the peak of a displacement-controlled test, where
       the rest of the path is not needed). The load is the reaction along the direction
@@ -407,7 +487,7 @@ def run_increments(model: ContactModel, law: BondParams, path: LoadPath, solver:
     nc = model.n_contacts
     state = ContactState.fresh(nc) if state is None else state
     state = ContactState(state.kappa, state.slip / model.length_unit)
-    newton = _increment(tol, max_iter, linear)
+    newton = _increment(tol, max_iter, linear, relax)
 
     def step(carry, x):
         u, st, ok_so_far, peak = carry
@@ -417,11 +497,18 @@ def run_increments(model: ContactModel, law: BondParams, path: LoadPath, solver:
 
         def solve(u0):
             if solver == "newton":
-                u1, res, it = newton((model, u0, st, law, f))
-                return u1, res, jnp.asarray(it, jnp.int32), st
+                u1, res, it, reached = newton((model, u0, st, law, f))
+                reached = jax.lax.stop_gradient(reached)  # the start's damage, or a relaxation's beyond it
+                return u1, res, jnp.asarray(it, jnp.int32), ContactState(jnp.where(reached > st.kappa, reached,
+                                                                                   st.kappa), st.slip)
             # springs cut during the iterations stay cut
             u1, res, it, during = jax.lax.stop_gradient(_secant(model, tol, 10 * max_iter, omega, u0, st, law, f,
                                                                 linear))
+            if relax:  # where the secant iteration cycles, dynamic relaxation from the predictor
+                relaxed = jax.lax.stop_gradient(_relax(model, tol, relax, u0, st, law, f))
+                u1, res, it, during = jax.lax.cond(
+                    res <= tol, lambda: (u1, res, it, during),
+                    lambda: (relaxed[0], relaxed[1], it + relaxed[2], ContactState(relaxed[3], st.slip)))
             return u1, res, jnp.asarray(it, jnp.int32), during
 
         def after_failure(u0):  # equilibrium was lost: later increments are not attempted
@@ -430,7 +517,8 @@ def run_increments(model: ContactModel, law: BondParams, path: LoadPath, solver:
         u1, res, it, during = jax.lax.cond(ok_so_far, solve, after_failure, u0)
         # a runaway increment (held only by the residual stiffness of cut springs) leaves
         # the small-displacement theory: the assembly has collapsed
-        held = jnp.max(jnp.abs(jnp.where(model.free, u1 - u0, 0.0))) <= MAX_INCREMENT
+        held = (True if max_increment is None
+                else jnp.max(jnp.abs(jnp.where(model.free, u1 - u0, 0.0))) <= max_increment)
         ok = ok_so_far & (res <= tol) & jnp.all(jnp.isfinite(u1)) & held
         u_out = jnp.where(ok, u1, u)
         during = jax.tree_util.tree_map(lambda a, b: jnp.where(ok, a, b), during, st)
