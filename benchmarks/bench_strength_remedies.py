@@ -93,6 +93,10 @@ VARIANTS = {  # name: (elements, radius multiplier, {remedy: value})
         (1, 0.0, {"range": 1.0, "cohesion": 10.0, "bts_platens": "sliding"}),
     "joints m=4, bonds across gaps <= 1.0, sliding Brazilian platens":
         (4, 1.0, {"range": 1.0, "bts_platens": "sliding"}),
+    "bonds across gaps <= 1.0, c/N+ = 20, sliding Brazilian platens":
+        (1, 0.0, {"range": 1.0, "cohesion": 20.0, "bts_platens": "sliding"}),
+    "bonds across gaps <= 1.4, c/N+ = 10, sliding Brazilian platens":
+        (1, 0.0, {"range": 1.4, "cohesion": 10.0, "bts_platens": "sliding"}),
 }
 UNBREAKABLE = 1e6  # strength multiplier of a grain's inner bonds
 

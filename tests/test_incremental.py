@@ -218,3 +218,12 @@ def test_dynamic_relaxation_reaches_the_equilibrium_newton_finds():
     np.testing.assert_allclose(np.asarray(relaxed.intact[-1]), np.asarray(newton.intact[-1]), atol=0.02)
     # where Newton converges the relaxation is never entered: the same run to the bit
     np.testing.assert_array_equal(np.asarray(run_spfc(system, law, path, relax=20_000).U), np.asarray(newton.U))
+    # the hard law's secant iteration, under-relaxed and given ten iterations, fails where the
+    # bond breaks; relaxed, the run is the converged secant run's (measured: 1.6e-11)
+    hard = _chain_law(0.0)
+    secant = run_spfc(system, hard, path, solver="secant")
+    short = dict(solver="secant", max_iter=1, omega=0.5)
+    assert not np.asarray(run_spfc(system, hard, path, **short).converged).all()
+    relaxed = run_spfc(system, hard, path, relax=20_000, **short)
+    assert np.asarray(relaxed.converged).all()
+    assert np.abs(np.asarray(relaxed.U) - np.asarray(secant.U)).max() < 1e-9 * np.abs(np.asarray(secant.U)).max()
