@@ -1,0 +1,63 @@
+"""Benchmark: the bonded disks' strength envelope, friction angle and Hoek-Brown m_i (issue 14).
+
+Biaxial tests (:func:`calibration.envelope.envelope`: the hard law, the sides pressed by
+sigma_3 from the first increment, glued platens) of the shipped ``--disks``-disk
+rectangles, ``--packings`` of them, at ``--confinements`` (MN/m: stress times
+thickness), for the main job's springs and bonds (per bond) as contact bonds and as
+bonds across gaps up to 1.0 mean radii (``span_gaps``). The Mohr-Coulomb fit gives the
+material's friction angle, Hoek-Brown's regression its ``m_i``: granite's are 50-60 deg
+and ~28. Increments that Newton and the secant iteration fail get dynamic relaxation
+(:data:`calibration.virtual_lab.RELAX`).
+
+Writes ``results/envelope.json``. Run:
+``python benchmarks/bench_envelope.py [--disks 250] [--packings 4] [--confinements 0 2 4]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+
+from calibration.envelope import envelope
+from calibration.material import Material
+from calibration.virtual_lab import RELAX
+
+HERE = Path(__file__).parent
+LAW = (9.2424e10, 3.2019e10, 1.9862e5, 4.5384e5, 0.5)  # the main job's springs and bonds (N/m, N/m, N, N, -)
+VARIANTS = {"contact bonds": None, "bonds across gaps <= 1.0": 1.0}  # name: bonded reach (mean radii), None: contacts
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--disks", type=int, default=250)
+    parser.add_argument("--packings", type=int, default=4)
+    parser.add_argument("--confinements", type=float, nargs="+", default=[0.0, 2.0, 4.0])
+    parser.add_argument("--only", nargs="+", choices=list(VARIANTS), default=list(VARIANTS))
+    parser.add_argument("--out", type=Path, default=HERE / "results")
+    args = parser.parse_args()
+    material = Material()
+    specimens = material.strength_specimens("rectangle", args.disks, material.seeds[: args.packings])[0]
+    rows = []
+    for name in args.only:
+        reach = VARIANTS[name]
+        t0 = time.perf_counter()
+        found = envelope(specimens, np.asarray(args.confinements) * 1e6, LAW,
+                         material.bond_gap if reach is None else reach, span_gaps=reach is not None)
+        rows.append({"name": name, "disks": args.disks, "packings": args.packings, "relax": RELAX,
+                     "sigma_3": found.sigma_3.tolist(), "sigma_1": found.sigma_1.tolist(),
+                     "sigma_1_mean": found.sigma_1.mean(axis=1).tolist(), "sigma_1_std":
+                     found.sigma_1.std(axis=1, ddof=1).tolist(), "phi_deg": found.phi, "cohesion": found.cohesion,
+                     "m_i": found.m_i, "run_s": time.perf_counter() - t0})
+        r = rows[-1]
+        print(f"{name:26s} sigma_1 {np.round(np.asarray(r['sigma_1_mean']) / 1e6, 1)} MN/m  phi {r['phi_deg']:.1f} deg"
+              f"  m_i {r['m_i']:.1f}  {r['run_s']:.0f} s", flush=True)
+        args.out.mkdir(parents=True, exist_ok=True)
+        (args.out / "envelope.json").write_text(json.dumps({"law": LAW, "rows": rows}, indent=1))
+
+
+if __name__ == "__main__":
+    main()
