@@ -243,6 +243,18 @@ def test_linear_fhem_scene_balances_its_loads(tmp_path):
     assert meshio.read(out / "state.vtu").cell_data["stress"]
 
 
+def test_relax_and_max_increment_keys_reach_the_incremental_run(tmp_path):
+    scene = load_scene(_write(tmp_path, SPFC_LAW.replace("steps = 10", "steps = 10\nrelax = 500\nmax_increment = false")))
+    assert scene.increments.options()["relax"] == 500 and scene.increments.options()["max_increment"] is None
+    law = jd.contact.bond_params(scene.topology.n_contacts, kn=2e8, kt=5e7, tensile=1e3, cohesion=2e3, tan_phi=0.5,
+                                 width=0.05)
+    ref = run_spfc(scene.system, law, scene.path(), solver="newton", stop_after_drop=0.5, relax=500,
+                   max_increment=None)
+    np.testing.assert_allclose(scene.run(scene.path()).U, ref.U, rtol=0, atol=1e-18)
+    defaults = load_scene(_write(tmp_path, SPFC_LAW)).increments.options()
+    assert defaults["relax"] == 0 and defaults["max_increment"] == 0.1
+
+
 @pytest.mark.parametrize("text, message", [
     (FHEM_LAW.replace('name = "right"', 'name = "rite"'), r"name must be one of the mesh's faces"),
     (FHEM_LAW.replace("nu = 0.25", "nu = 0.5"), r"\[material\]: Poisson ratio 0.5"),
@@ -254,6 +266,9 @@ def test_linear_fhem_scene_balances_its_loads(tmp_path):
     (SPFC_LAW.replace("tensile = 1.0e3", "tensile = -1.0"), "tensile must be non-negative"),
     (SPFC_LAW.replace("steps = 10", "steps = 0"), r"steps must be an integer >= 1"),
     (SPFC_LAW.replace("stop_after_drop = 0.5", "stop_after_drop = 1.5"), r"stop_after_drop must lie in"),
+    (SPFC_LAW.replace("stop_after_drop = 0.5", "relax = -1"), r"relax must be an integer >= 0"),
+    (SPFC_LAW.replace("stop_after_drop = 0.5", "max_increment = 0.0"), r"max_increment must be positive"),
+    (SPFC_LAW.replace("stop_after_drop = 0.5", "max_increment = true"), r"max_increment"),
     ('model = "dem"\n' + SPFC_LAW, "model must be one of"),
 ])
 def test_bad_law_and_fhem_scenes_are_named(tmp_path, text, message):

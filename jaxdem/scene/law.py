@@ -12,7 +12,10 @@ stresses for FHEM interfaces)::
                   that they were installed across: broken, they carry compression only
                   once the gap has closed; default false, every bond counts as touching)
     [increments]  steps, solver = "auto" | "newton" | "secant", tol, max_iter, omega,
-                  stop_after_drop, chunk
+                  stop_after_drop, chunk, relax (dynamic-relaxation steps of an increment
+                  both solvers fail, default 0: none), max_increment (mean radii or cell
+                  sides, default 0.1; false: loose fragments may move away, the run ends
+                  by its stop_after_drop or a failed increment only)
 
 The path is proportional: increment ``k = 1..steps`` applies ``k / steps`` of every
 load and prescribed value of the scene; body force and eigenforces act in full from
@@ -30,12 +33,13 @@ import numpy as np
 
 from ..contact.bond import RESIDUAL, bond_params
 from ..errors import InvalidParameterError, SceneError
-from ..solve.incremental import LoadPath
+from ..solve.incremental import MAX_INCREMENT, LoadPath
 from .schema import check_keys, choice, flag, integer, number
 
 LAW_KEYS = {"tensile", "cohesion", "tan_phi", "tan_phi_r", "width", "residual", "shear_breaks",
             "cohesion_in_tension", "exponent", "delta_ref", "k0", "wall_tan_phi", "span_gaps"}
-INCREMENT_KEYS = {"steps", "solver", "tol", "max_iter", "omega", "stop_after_drop", "chunk"}
+INCREMENT_KEYS = {"steps", "solver", "tol", "max_iter", "omega", "stop_after_drop", "chunk", "relax",
+                  "max_increment"}
 
 
 @dataclass(frozen=True)
@@ -49,11 +53,13 @@ class Increments:
     omega: float
     stop_after_drop: float | None
     chunk: int
+    relax: int = 0
+    max_increment: float | None = MAX_INCREMENT
 
     def options(self) -> dict:
         """Keyword arguments of :func:`~jaxdem.solve.incremental.run_increments`."""
         return dict(solver=self.solver, tol=self.tol, max_iter=self.max_iter, omega=self.omega,
-                    stop_after_drop=self.stop_after_drop)
+                    stop_after_drop=self.stop_after_drop, relax=self.relax, max_increment=self.max_increment)
 
 
 def read_law(data: dict, n: int, kn, kt, wall=None, shear_breaks: bool = True, strength: str = "force", share=1.0,
@@ -113,9 +119,13 @@ def read_increments(data: dict, width: float) -> Increments:
     drop = inc.get("stop_after_drop")
     if drop is not None and not 0 < number(inc, "stop_after_drop", w) < 1:
         raise SceneError(f"{w}.stop_after_drop must lie in (0, 1), got {drop!r}")
+    reach = inc.get("max_increment", MAX_INCREMENT)
+    if reach is not False:
+        reach = number(inc, "max_increment", w, MAX_INCREMENT, positive=True)
     return Increments(steps, solver, number(inc, "tol", w, 1e-10, positive=True), integer(inc, "max_iter", w, 50),
                       number(inc, "omega", w, 1.0, positive=True), None if drop is None else float(drop),
-                      min(integer(inc, "chunk", w, steps), steps))
+                      min(integer(inc, "chunk", w, steps), steps), integer(inc, "relax", w, 0, minimum=0),
+                      None if reach is False else reach)
 
 
 def proportional_path(load, prescribed, steps: int) -> LoadPath:
