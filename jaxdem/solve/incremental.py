@@ -313,10 +313,10 @@ def _relax(model, tol, max_iter, u0, state, law, f):
     ``max_iter`` steps; ``(u, res, steps, kappa)``. Springs cut during the steps stay cut,
     as in the secant iteration's gradual removal (``kappa`` only grows; the slip is the
     increment's start): without that, a bond that a rebound brings back below its
-    strength heals, and a cascade cycles without end (measured: no convergence in
-    4e5 steps where this converges in 2e3). The price is the damage of the dynamic
-    overshoot, which the static path would not reach: 4e-4 of the displacement in the
-    softening increments of a smoothed two-bond chain. It needs no stiffness to be
+    strength heals, and a cascade cycles without end (measured on a 120-disk rectangle:
+    no convergence in 4e5 steps where this converges in 5e3). The price is the damage of
+    the dynamic overshoot, which the static path would not reach: 5.8e-4 of the
+    displacement in the softening increments of a smoothed two-bond chain. It needs no stiffness to be
     regular or descending: it crosses a local snap-back, a frictional slide or a
     mechanism (a slab splitting off a free face) dynamically, as an explicit DEM does,
     and comes to rest where they stop. Masses: half the absolute row sums of the intact
@@ -505,10 +505,11 @@ def run_increments(model: ContactModel, law: BondParams, path: LoadPath, solver:
             u1, res, it, during = jax.lax.stop_gradient(_secant(model, tol, 10 * max_iter, omega, u0, st, law, f,
                                                                 linear))
             if relax:  # where the secant iteration cycles, dynamic relaxation from the predictor
-                relaxed = jax.lax.stop_gradient(_relax(model, tol, relax, u0, st, law, f))
-                u1, res, it, during = jax.lax.cond(
-                    res <= tol, lambda: (u1, res, it, during),
-                    lambda: (relaxed[0], relaxed[1], it + relaxed[2], ContactState(relaxed[3], st.slip)))
+                def relaxation():
+                    u2, res2, n, kappa = jax.lax.stop_gradient(_relax(model, tol, relax, u0, st, law, f))
+                    return u2, res2, it + n, ContactState(kappa, st.slip)
+
+                u1, res, it, during = jax.lax.cond(res <= tol, lambda: (u1, res, it, during), relaxation)
             return u1, res, jnp.asarray(it, jnp.int32), during
 
         def after_failure(u0):  # equilibrium was lost: later increments are not attempted
