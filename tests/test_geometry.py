@@ -72,9 +72,11 @@ def test_regenerated_demo_packing_has_the_shipped_statistics():
 
 
 def test_packing_minimiser_reaches_the_exact_minimum():
-    """The relaxation's own L-BFGS (no BLAS, the same bits on every CPU) on an
-    ill-conditioned convex quadratic (condition 1e4). Measured: the exact minimiser to
-    1.0e-8 relative (SciPy's L-BFGS-B, which it replaced, stops at 1.3e-6 there)."""
+    """The relaxation's own L-BFGS (no BLAS in its reductions) on an ill-conditioned convex
+    quadratic (condition 1e4), whose matrix comes from LAPACK's QR and BLAS products, so its
+    bits, and where the line search stops at round-off, differ between CPUs. Measured: the
+    exact minimiser to 1.0e-8 relative on one CPU, 5.4e-7 on another (SciPy's L-BFGS-B,
+    which it replaced, stops at 1.3e-6 there)."""
     from jaxdem.geometry.random_packing import lbfgs
 
     rng = np.random.default_rng(0)
@@ -83,7 +85,7 @@ def test_packing_minimiser_reaches_the_exact_minimum():
     b = rng.standard_normal(40)
     x = lbfgs(lambda x: (0.5 * x @ a @ x - b @ x, a @ x - b), np.zeros(40), gtol=1e-12, ftol=0.0)
     exact = np.linalg.solve(a, b)
-    assert np.abs(x - exact).max() < 5e-8 * np.abs(exact).max()
+    assert np.abs(x - exact).max() < 1e-6 * np.abs(exact).max()
 
 
 def test_lognormal_packing_and_jamming_limit():

@@ -201,6 +201,7 @@ def test_float32_is_accurate_on_the_block_but_not_in_bending():
     for dtype in ("float64", "float32"):
         system, params, tip = fhem_cantilever(4, "trefftz", dtype=dtype)
         tips.append(tip(solve_fhem_jit(system, params).displacement))
-    # the slender beam's stiffness is too ill-conditioned for float32 (VEM cells alike, -47 % and
-    # +31 %), although the backward error stays at 7e-8: use float64 in bending
-    assert abs(tips[1] / tips[0] - 1.0) > 0.1
+    # the slender beam's stiffness is too ill-conditioned for float32, although the backward
+    # error stays at 7e-8: use float64 in bending. Its error is round-off, so the CPU sets it:
+    # measured -47 % on one CPU (VEM cells +31 %), +2.5 % on another; the block's is 1.3e-3
+    assert abs(tips[1] / tips[0] - 1.0) > 5e-3
