@@ -344,6 +344,12 @@ def _relax(model, tol, max_iter, u0, state, law, f):
     return at, res, it, kappa
 
 
+def _on_reached(reached, state: ContactState) -> ContactState:
+    """``state`` with the damage ``reached`` by a relaxation where it went further (else the
+    start's, so that the gradient through the earlier history is kept)."""
+    return ContactState(jnp.where(reached > state.kappa, reached, state.kappa), state.slip)
+
+
 def _increment(tol, max_iter, linear="direct", relax=0):
     """The Newton increment ``(model, u0, state, law, f) -> (u, residual, iterations,
     kappa)`` (:func:`_newton_with_fallback`) with an implicit (adjoint) gradient: one
@@ -367,8 +373,8 @@ def _increment(tol, max_iter, linear="direct", relax=0):
         u_cot = cotangent[0]
         u_bar = jnp.where(model.free, u_cot, 0.0)
 
-        def on_reached(s):  # the start's damage, or the relaxation's where it went further
-            return ContactState(jnp.where(reached > s.kappa, reached, s.kappa), s.slip)
+        def on_reached(s):
+            return _on_reached(reached, s)
 
         values = _reduced(model, _tangent(model, u, on_reached(state), law))
         lam = linear_solve(model.pattern, values, u_bar, _tangent_method(linear), symmetric=False, transpose=True)
@@ -498,9 +504,7 @@ def run_increments(model: ContactModel, law: BondParams, path: LoadPath, solver:
         def solve(u0):
             if solver == "newton":
                 u1, res, it, reached = newton((model, u0, st, law, f))
-                reached = jax.lax.stop_gradient(reached)  # the start's damage, or a relaxation's beyond it
-                return u1, res, jnp.asarray(it, jnp.int32), ContactState(jnp.where(reached > st.kappa, reached,
-                                                                                   st.kappa), st.slip)
+                return u1, res, jnp.asarray(it, jnp.int32), _on_reached(jax.lax.stop_gradient(reached), st)
             # springs cut during the iterations stay cut
             u1, res, it, during = jax.lax.stop_gradient(_secant(model, tol, 10 * max_iter, omega, u0, st, law, f,
                                                                 linear))
