@@ -23,11 +23,11 @@ from pathlib import Path
 import numpy as np
 
 from calibration.envelope import envelope
+from calibration.material import MAIN_JOB_LAW as LAW
 from calibration.material import Material
 from calibration.virtual_lab import RELAX
 
 HERE = Path(__file__).parent
-LAW = (9.2424e10, 3.2019e10, 1.9862e5, 4.5384e5, 0.5)  # the main job's springs and bonds (N/m, N/m, N, N, -)
 VARIANTS = {"contact bonds": None, "bonds across gaps <= 1.0": 1.0}  # name: bonded reach (mean radii), None: contacts
 
 

@@ -32,7 +32,7 @@ from pathlib import Path
 import numpy as np
 
 from calibration.envelope import hoek_brown, mohr_coulomb
-from calibration.fhem_lab import _mean_ratio, fhem_brazilian, fhem_strength, fhem_uniaxial, fit_fhem_friction
+from calibration.fhem_lab import mean_ratio, fhem_brazilian, fhem_strength, fhem_uniaxial, fit_fhem_friction
 from jaxdem.errors import InvalidParameterError
 
 HERE = Path(__file__).parent
@@ -116,7 +116,7 @@ def main():
         fit = {"ratio": ratio, "evaluations": evaluations, "run_s": time.perf_counter() - t0}
     else:
         tan_phi = args.tan_phi
-        ratio, per_t = _mean_ratio(uniaxial, brazilian, E, NU, BTS, args.c_over_t, tan_phi, False, 1e3)
+        ratio, per_t = mean_ratio(uniaxial, brazilian, E, NU, BTS, args.c_over_t, tan_phi, False, 1e3)
         tensile = BTS / per_t
         cohesion = args.c_over_t * tensile
         fit = {"ratio": ratio, "evaluations": 1, "run_s": time.perf_counter() - t0}

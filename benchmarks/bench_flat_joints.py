@@ -27,13 +27,13 @@ import jax.numpy as jnp
 import numpy as np
 
 import jaxdem  # noqa: F401  (float64)
+from calibration.material import MAIN_JOB_LAW as LAW
 from calibration.material import Material
 from bench_strength import cold
 from calibration.strength_study import StrengthEnsemble
 from jaxdem.studies import error_time
 
 HERE = Path(__file__).parent
-LAW = (9.2424e10, 3.2019e10, 1.9862e5, 4.5384e5, 0.5)  # the main job's springs and bonds (N/m, N/m, N, N, -)
 
 
 def row(material, n, seeds, elements, width, repeat):

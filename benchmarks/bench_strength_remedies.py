@@ -38,8 +38,14 @@ there). Every value
 is a mean +- std over the packings; the seeds of slits, strength fields and grains are
 the packing's index.
 
+Each row also pulls the rectangles apart between glued platens (``DTS``, the direct
+tensile strength: :func:`calibration.virtual_lab.tension_test`) and records every test's
+first-crack reading (:meth:`calibration.virtual_lab.PlatenTest.first_crack`, exact):
+where a disc's peak lies far above its first crack, it did not split.
+
 Writes ``results/strength_remedies.{json,png}``. Run:
-``python benchmarks/bench_strength_remedies.py [--disks 250] [--packings 8] [--only NAME ...]``.
+``python benchmarks/bench_strength_remedies.py [--disks 250] [--packings 8] [--only NAME ...] [--tests UCS BTS DTS]``
+(``--tests`` a subset, or ``--first-cracks`` only: added to the row already in the results file).
 """
 
 from __future__ import annotations
@@ -53,11 +59,11 @@ import jax.numpy as jnp
 import numpy as np
 
 import jaxdem as jd
+from calibration.material import MAIN_JOB_LAW as LAW
 from calibration.material import Material
-from calibration.virtual_lab import RELAX, brazilian_test, failure_strain, glued_platens, uniaxial_test
+from calibration.virtual_lab import RELAX, brazilian_test, glued_platens, tension_test, uniaxial_test
 
 HERE = Path(__file__).parent
-LAW = (9.2424e10, 3.2019e10, 1.9862e5, 4.5384e5, 0.5)  # the main job's springs and bonds (N/m, N/m, N, N, -)
 GRANITE = 22.2  # Lac du Bonnet UCS / BTS
 VARIANTS = {  # name: (elements, radius multiplier, {remedy: value})
     "contact bonds": (1, 0.0, {}),
@@ -97,6 +103,12 @@ VARIANTS = {  # name: (elements, radius multiplier, {remedy: value})
         (1, 0.0, {"range": 1.0, "cohesion": 20.0, "bts_platens": "sliding"}),
     "bonds across gaps <= 1.4, c/N+ = 10, sliding Brazilian platens":
         (1, 0.0, {"range": 1.4, "cohesion": 10.0, "bts_platens": "sliding"}),
+    "bonds across gaps <= 1.0, c/N+ = 10, tan phi = 1, sliding Brazilian platens":
+        (1, 0.0, {"range": 1.0, "cohesion": 10.0, "tan_phi": 1.0, "bts_platens": "sliding"}),
+    "bonds across gaps <= 1.0, c/N+ = 10, tan phi = 2, sliding Brazilian platens":
+        (1, 0.0, {"range": 1.0, "cohesion": 10.0, "tan_phi": 2.0, "bts_platens": "sliding"}),
+    "joints m=2, bonds across gaps <= 1.0, c/N+ = 10, tan phi = 1, sliding Brazilian platens":
+        (2, 1.0, {"range": 1.0, "cohesion": 10.0, "tan_phi": 1.0, "bts_platens": "sliding"}),
 }
 UNBREAKABLE = 1e6  # strength multiplier of a grain's inner bonds
 
@@ -136,7 +148,7 @@ def peak(test, kn, kt, tensile, cohesion, tan_phi, strain_unit, gap=None):
     (those with a strength) broken at the peak."""
     steps = len(test.fractions) - 1
     for upto in (10.0, 30.0):
-        at = test._peak_increment(test.coarse(kn, kt, tensile, cohesion, tan_phi, upto * strain_unit, gap), test.top)
+        at = test.peak_increment(test.coarse(kn, kt, tensile, cohesion, tan_phi, upto * strain_unit, gap))
         if at < steps:
             break
     travel, best, bracketed, broken = max(at, 1) / steps * upto, -np.inf, False, np.nan
@@ -146,41 +158,59 @@ def peak(test, kn, kt, tensile, cohesion, tan_phi, strain_unit, gap=None):
         strength = float(test.strength(result))
         if strength > best:
             best = strength
-            intact = np.asarray(result.intact)[test._peak_increment(result, test.top)]
+            intact = np.asarray(result.intact)[test.peak_increment(result)]
             broken = float(np.mean(intact[breakable] < 0.5))
         bracketed = bool(test.bracketed(result))
         if bracketed:
             break
-        travel *= test.fractions[test._peak_increment(result, test.top)]
+        travel *= test.fractions[test.peak_increment(result)]
     return best, bracketed, broken
 
 
-def row(material, name, n, seeds):
+TESTS = {"UCS": ("rectangle", uniaxial_test), "BTS": ("disc", brazilian_test), "DTS": ("rectangle", tension_test)}
+
+
+def row(material, name, n, seeds, tests=tuple(TESTS), base=None, peaks=True):
+    """The ``tests`` of variant ``name`` on ``n``-disk specimens of ``seeds``: per test the
+    peak strengths (unless not ``peaks``) and the first-crack readings of the hard law
+    (:meth:`~calibration.virtual_lab.PlatenTest.first_crack`), added to the row ``base``
+    when given (its other tests and values kept)."""
     elements, width, remedy = VARIANTS[name]
     kn, kt, tensile, tan_phi = LAW[0], LAW[1], LAW[2], remedy.get("tan_phi", LAW[4])
     cohesion = remedy.get("cohesion", LAW[3] / LAW[2]) * tensile
     reach = remedy.get("range", material.bond_gap)  # the largest gap bonded, in mean radii
-    out, t0 = {"name": name, "elements": elements, "width": width, "remedy": remedy, "disks": n,
-               "packings": len(seeds), "relax": RELAX}, time.perf_counter()
-    for kind, make, key in (("rectangle", uniaxial_test, "UCS"), ("disc", brazilian_test, "BTS")):
-        values, bracketed, coordination, broken = [], 0, [], []
+    out, t0 = dict(base or {"name": name, "elements": elements, "width": width, "remedy": remedy, "disks": n,
+                            "packings": len(seeds), "relax": RELAX}), time.perf_counter()
+    for key in tests:
+        kind, make = TESTS[key]
+        values, first, bracketed, coordination, broken = [], [], 0, [], []
+        if not peaks and key not in out:
+            raise SystemExit(f"{name!r}: no {key} peaks to add first cracks to; run without --first-cracks")
         platens = remedy.get("bts_platens", "glued") if kind == "disc" else "glued"
         for index, specimen in enumerate(material.strength_specimens(kind, n, seeds)[0]):
             test = make(specimen, bond_gap=reach, joint=(elements, width), span_gaps="range" in remedy, platens=platens)
             t, c, gap = element_strengths(specimen, reach, (elements, width), remedy, index, kn, tensile, cohesion,
                                           platens)
-            strength, ok, share = peak(test, kn, kt, t, c, tan_phi,
-                                failure_strain(kn, tensile, cohesion, float(test.packing.r.mean())), gap)
-            values.append(strength)
-            bracketed += ok
-            broken.append(share)
-            coordination.append(2.0 * jd.detect_contacts(test.packing, contact_tol=reach).n_active / test.packing.n)
-        values = np.asarray(values)
-        out[key] = {"mean": float(values.mean()), "std": float(values.std(ddof=1)), "values": values.tolist(),
-                    "bracketed": bracketed, "coordination": float(np.mean(coordination)),
-                    "broken_at_peak": float(np.mean(broken))}
+            first.append(float(test.first_crack(kn, kt, t, c, tan_phi)) if gap is None else np.nan)
+            if peaks:
+                strength, ok, share = peak(test, kn, kt, t, c, tan_phi, test.failure_strain(kn, tensile, cohesion), gap)
+                values.append(strength)
+                bracketed += ok
+                broken.append(share)
+                coordination.append(2.0 * jd.detect_contacts(test.packing, contact_tol=reach).n_active / test.packing.n)
+        first = np.asarray(first)
+        cracks = {"first_crack": {"mean": float(first.mean()), "std": float(first.std(ddof=1)), "values": first.tolist()}}
+        if peaks:
+            values = np.asarray(values)
+            out[key] = {"mean": float(values.mean()), "std": float(values.std(ddof=1)), "values": values.tolist(),
+                        "bracketed": bracketed, "coordination": float(np.mean(coordination)),
+                        "broken_at_peak": float(np.mean(broken)), "relax": RELAX, **cracks}
+        else:
+            out[key] = {**out[key], **cracks}
     out["ratio"] = out["UCS"]["mean"] / out["BTS"]["mean"]
-    out["run_s"] = time.perf_counter() - t0
+    if "DTS" in out:
+        out["ratio_direct"] = out["UCS"]["mean"] / out["DTS"]["mean"]
+    out["run_s"] = out.get("run_s", 0.0) + time.perf_counter() - t0  # every run that made the row
     return out
 
 
@@ -189,6 +219,10 @@ def main():
     parser.add_argument("--disks", type=int, default=250)
     parser.add_argument("--packings", type=int, default=8)
     parser.add_argument("--only", nargs="+", choices=list(VARIANTS), default=list(VARIANTS))
+    parser.add_argument("--tests", nargs="+", choices=list(TESTS), default=list(TESTS),
+                        help="tests to run; the row's others are kept from the results file")
+    parser.add_argument("--first-cracks", action="store_true",
+                        help="only the first-crack readings of --tests, added to the rows' peaks")
     parser.add_argument("--out", type=Path, default=HERE / "results")
     args = parser.parse_args()
     material = Material()
@@ -196,13 +230,20 @@ def main():
     path = args.out / "strength_remedies.json"
     rows = json.loads(path.read_text())["rows"] if path.exists() else []
     for name in args.only:
+        same = [r for r in rows if r["name"] == name and r["disks"] == args.disks and r["packings"] == len(seeds)]
+        partial = args.first_cracks or set(args.tests) != set(TESTS)
+        base = same[0] if same and partial else None
+        if base is None and partial:
+            raise SystemExit(f"{name!r}: no row of {args.disks} disks x {len(seeds)} packings to add "
+                             f"{args.tests} to; run all tests")
         rows = [r for r in rows if not (r["name"] == name and r["disks"] == args.disks)]
-        rows.append(row(material, name, args.disks, seeds))
+        rows.append(row(material, name, args.disks, seeds, args.tests, base, peaks=not args.first_cracks))
         r = rows[-1]
-        print(f"{name:28s} UCS {r['UCS']['mean'] / 1e6:6.1f} +- {r['UCS']['std'] / 1e6:4.1f}  BTS "
-              f"{r['BTS']['mean'] / 1e6:5.2f} +- {r['BTS']['std'] / 1e6:4.2f}  UCS/BTS {r['ratio']:5.2f}  bracketed "
-              f"{r['UCS']['bracketed']}/{r['BTS']['bracketed']} of {len(seeds)}  broken at peak "
-              f"{r['UCS']['broken_at_peak']:.3f}/{r['BTS']['broken_at_peak']:.3f}  {r['run_s']:.0f} s", flush=True)
+        found = "  ".join(f"{k} {r[k]['mean'] / 1e6:6.1f} +- {r[k]['std'] / 1e6:5.1f} (first crack "
+                          f"{r[k]['first_crack']['mean'] / 1e6:5.1f}, bracketed {r[k]['bracketed']}, broken at peak "
+                          f"{r[k]['broken_at_peak']:.3f})" for k in TESTS if k in r and "first_crack" in r[k])
+        print(f"{name}: {found}  UCS/BTS {r['ratio']:5.2f}  UCS/DTS {r.get('ratio_direct', np.nan):5.2f}  "
+              f"{r['run_s']:.0f} s", flush=True)
         args.out.mkdir(parents=True, exist_ok=True)
         path.write_text(json.dumps({"law": LAW, "granite_ratio": GRANITE, "rows": rows}, indent=1))  # resumable
     plot(rows, args.out / "strength_remedies.png")
@@ -213,14 +254,22 @@ def plot(rows, path):
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    import matplotlib.ticker
 
-    fig, ax = plt.subplots(figsize=(8, 4))
+    fig, ax = plt.subplots(figsize=(9, 1.0 + 0.22 * len(rows)))
     names = [f"{r['name']} ({r['disks']})" for r in rows]
-    ax.barh(names, [r["ratio"] for r in rows], color="tab:blue")
+    ax.barh(names, [r["ratio"] for r in rows], color="tab:blue", label="UCS / BTS (peaks)")
+    first = [(k, r["UCS"]["mean"] / r["BTS"]["first_crack"]["mean"]) for k, r in enumerate(rows)
+             if "first_crack" in r["BTS"]]
+    if first:
+        ax.plot([v for _, v in first], [k for k, _ in first], "o", color="tab:orange",
+                label="UCS / BTS at the disc's first crack")
     ax.axvline(GRANITE, color="0.4", ls="--", label="Lac du Bonnet granite")
-    ax.set(xlabel="UCS / BTS (means over the packings)", xscale="log")
+    ax.set(xlabel="UCS / BTS (means over the packings)", xscale="log", xlim=(1.0, 100.0))
+    ax.set_xticks([1, 2, 5, 10, 20, 50, 100], labels=["1", "2", "5", "10", "20", "50", "100"])
+    ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
     ax.invert_yaxis()
-    ax.legend(fontsize=8)
+    ax.legend(fontsize=8, loc="upper right", framealpha=1.0)
     fig.tight_layout()
     fig.savefig(path, dpi=130)
 

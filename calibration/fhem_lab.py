@@ -215,7 +215,7 @@ def _check_lab(E, ucs, bts):
             raise InvalidParameterError(f"lab {name} must be positive and finite, got {v}")
 
 
-def _mean_ratio(uniaxial, brazilian, E, nu, bts, c_over_t, tan_phi, shear_breaks, alpha):
+def mean_ratio(uniaxial, brazilian, E, nu, bts, c_over_t, tan_phi, shear_breaks, alpha):
     """``(UCS / BTS, BTS / T)`` of the mean strengths at ``T`` = the lab's BTS (jumps of the
     lab's order, far above the solvers' round-off floors)."""
     u = mean_strength(uniaxial, E, nu, bts, c_over_t * bts, tan_phi, shear_breaks, alpha)
@@ -269,7 +269,7 @@ def fit_fhem_strengths(uniaxial, brazilian, E, nu, ucs, bts, tan_phi, shear_brea
     _check_lab(E, ucs, bts)
 
     def ratio(c_over_t):
-        return _mean_ratio(uniaxial, brazilian, E, nu, bts, c_over_t, tan_phi, shear_breaks, alpha)
+        return mean_ratio(uniaxial, brazilian, E, nu, bts, c_over_t, tan_phi, shear_breaks, alpha)
 
     c_over_t, r, b, evaluations = _ratio_root(ratio, bracket, ucs / bts, tol, max_iter,
                                               f"c/T (at tan(phi) = {tan_phi})", log)
@@ -289,7 +289,7 @@ def fit_fhem_friction(uniaxial, brazilian, E, nu, ucs, bts, c_over_t, shear_brea
     _check_lab(E, ucs, bts)
 
     def ratio(tan_phi):
-        return _mean_ratio(uniaxial, brazilian, E, nu, bts, c_over_t, tan_phi, shear_breaks, alpha)
+        return mean_ratio(uniaxial, brazilian, E, nu, bts, c_over_t, tan_phi, shear_breaks, alpha)
 
     tan_phi, r, b, evaluations = _ratio_root(ratio, bracket, ucs / bts, tol, max_iter, f"tan(phi) (at c/T = {c_over_t})",
                                              log)

@@ -26,6 +26,8 @@ from jaxdem.geometry import cell_specimen, disc_specimen, load_specimen, rectang
 
 PACKINGS = Path(__file__).parent / "examples" / "granite" / "packings"
 RATIO_SCAN = (0.1, 0.3, 1.0)  # N+ / c tried for the start of the strength fit
+MAIN_JOB_LAW = (9.2424e10, 3.2019e10, 1.9862e5, 4.5384e5, 0.5)  # k_n, k_t (N/m), N+, c (N), tan phi: the main
+# job's fitted springs and bonds (reports/main_job/result.json; tan phi its fixed friction), the benchmarks' law
 
 
 def specimen(kind: str, n: int, seed: int, bond_gap: float, fraction: float, folder: Path = PACKINGS,

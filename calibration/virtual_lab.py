@@ -3,13 +3,14 @@
 - :func:`periodic_elastic_test`: the homogenised 2D moduli ``(E2, nu2)`` of a periodic
   SPFC cell (``jaxdem.periodic_moduli``; a lattice or ``geometry.random_periodic_cell``)
   as a function of ``(k_n, k_t)``: the elastic test of a bonded-particle material;
-- :func:`uniaxial_test`, :func:`biaxial_test`, :func:`brazilian_test`: UCS, confined
-  strength and BTS of a specimen
-  (``geometry.random_specimen``, ``geometry.random_disc``) between glued platens, the
+- :func:`uniaxial_test`, :func:`biaxial_test`, :func:`brazilian_test`,
+  :func:`tension_test`: UCS, confined strength, BTS and direct tensile strength of a
+  specimen (``geometry.random_specimen``, ``geometry.random_disc``) between glued platens, the
   peak load of one incremental run with smoothed bonds whose platen path brackets the
   peak (:class:`PlatenTest`);
-- :func:`first_crack_bts`: the first-crack tensile strength of a flattened disc (exact,
-  from one elastic increment; the strength measure for lattices);
+- :func:`first_crack_bts`, :meth:`PlatenTest.first_crack`: the reading at a platen
+  test's first crack (exact, from one elastic increment; the strength measure for
+  lattices);
 - :func:`gauge_test`: a scaled model read by displacement gauges and a load cell.
 
 Bonds break in tension or shear (residual friction after). All are pure functions of
@@ -112,7 +113,7 @@ def specimen_diameter(specimen) -> float:
 
 
 def _platen_run(specimen, bond_gap, width, fractions, confinement=0.0, capacity=None, length=None, joint=(1, 0.0),
-                span_gaps=False, platens="glued"):
+                span_gaps=False, platens="glued", pull=False):
     """``(run, top, height, parts)``: ``specimen`` (:func:`glued_platens`) squeezed between rigid platens glued to the
     disks that touch its bottom and top faces (their DOFs prescribed: the bottom held,
     the top moved down; no wall contacts, hence no frictional sliding mode).
@@ -130,7 +131,8 @@ def _platen_run(specimen, bond_gap, width, fractions, confinement=0.0, capacity=
     compression only once its gap has closed; with a large ``bond_gap`` this bonds every
     neighbour within reach, not only those in contact (YADE's interaction range; default:
     every bonded pair counts as touching). ``platens``: ``"glued"`` or ``"sliding"``
-    (frictionless, :func:`glued_platens`). ``parts``: ``(system, unit path, side load, the
+    (frictionless, :func:`glued_platens`). ``pull``: the top platen moves up instead (direct
+    tension). ``parts``: ``(system, unit path, side load, the
     elements' shares, their spanned gaps or None)``, the arguments of :func:`squeeze`."""
     system, (bottom, top, left, right), height, joints = glued_platens(specimen, bond_gap, capacity, length, joint,
                                                                        platens)
@@ -138,7 +140,7 @@ def _platen_run(specimen, bond_gap, width, fractions, confinement=0.0, capacity=
     spans = jnp.asarray(joints.topology.spanned_gaps()) if span_gaps else None
     packing = disks_of(specimen)
     unit = np.zeros((len(fractions), system.n_bodies, 3))
-    unit[:, top, 1] = -np.asarray(fractions)[:, None] * height
+    unit[:, top, 1] = (1.0 if pull else -1.0) * np.asarray(fractions)[:, None] * height
     unit = jnp.asarray(unit)
     load = np.zeros(unit.shape)
     for sides, sign in ((left, 1.0), (right, -1.0)):
@@ -199,17 +201,19 @@ class PlatenTest:
     ``length`` (:func:`glued_platens`), tests of one ensemble padded to one shape share
     one compilation (:func:`ensemble_tests`); ``joint``: the bonds' flat joints
     (:func:`glued_platens`); ``span_gaps``: bonds across gaps (:func:`_platen_run`);
-    ``platens``: ``"glued"`` (default) or ``"sliding"`` (frictionless, :func:`glued_platens`).
+    ``platens``: ``"glued"`` (default) or ``"sliding"`` (frictionless, :func:`glued_platens`);
+    ``pull``: the top platen pulls (:class:`TensionTest`).
     """
 
     def __init__(self, specimen, width: float = 0.05, bond_gap: float = 0.05, rising: int = 6,
                  window=(0.75, 1.3), resolution: float = 0.01, confinement: float = 0.0, capacity=None,
-                 length=None, joint=(1, 0.0), span_gaps=False, platens="glued"):
+                 length=None, joint=(1, 0.0), span_gaps=False, platens="glued", pull=False):
         self.fine = int(round((window[1] - window[0]) / resolution))
         self.fractions = np.concatenate([np.linspace(0.0, window[0], rising + 1),
                                          np.linspace(*window, self.fine + 1)[1:]])
         padding = dict(confinement=confinement, capacity=capacity, length=length, joint=joint, span_gaps=span_gaps,
-                       platens=platens)
+                       platens=platens, pull=pull)
+        self.sign = 1.0 if pull else -1.0  # the top platen's load along its motion: its reactions' sum times this
         self.run, self.top, self.height, self.parts = _platen_run(specimen, bond_gap, width, self.fractions,
                                                                   **padding)
         self.coarse = _platen_run(specimen, bond_gap, width, np.linspace(0.0, 1.0, len(self.fractions)),
@@ -222,17 +226,16 @@ class PlatenTest:
         as the fine path has, so one compilation serves both), then centre it on the peak
         of one run on the fine path (host)."""
         result = self.coarse(kn, kt, tensile, cohesion, tan_phi, upto * self.failure_strain(kn, tensile, cohesion))
-        peak = self._peak_increment(result, self.top)
+        peak = self.peak_increment(result)
         if peak == len(self.fractions) - 1:
             raise InvalidParameterError(f"no peak within {upto} failure strains of the platen: raise upto")
         self.travel = max(peak, 1) / (len(self.fractions) - 1) * upto
-        self.travel *= self.fractions[self._peak_increment(self(kn, kt, tensile, cohesion, tan_phi), self.top)]
+        self.travel *= self.fractions[self.peak_increment(self(kn, kt, tensile, cohesion, tan_phi))]
         return self
 
-    @staticmethod
-    def _peak_increment(result, top) -> int:
-        load = -np.asarray(result.reaction[:, top, 1]).sum(axis=1)
-        return int(np.argmax(np.where(np.asarray(result.converged), load, -np.inf)))
+    def peak_increment(self, result) -> int:
+        """The converged increment of the largest load (host)."""
+        return int(np.argmax(np.where(np.asarray(result.converged), np.asarray(self.load(result)), -np.inf)))
 
     def __call__(self, kn, kt, tensile, cohesion, tan_phi):
         if self.travel is None:
@@ -242,9 +245,36 @@ class PlatenTest:
     def failure_strain(self, kn, tensile, cohesion):
         return failure_strain(kn, tensile, cohesion, float(self.packing.r.mean()))
 
+    def first_crack(self, kn, kt, tensile, cohesion, tan_phi):
+        """The strength reading (:meth:`strength`'s measure) at which the first bond element
+        of the hard law breaks, exactly: up to it the response is linear, so one small
+        elastic increment gives every element's ``(N, Q)`` per unit load, and the first to
+        reach its tensile strength ``N+`` or its Mohr-Coulomb limit ``|Q| = c - N tan phi``
+        (tension positive; :mod:`jaxdem.contact.bond`) sets the load. Strengths may be per
+        element (``(nc,)``; zero: unbonded); piecewise smooth in the parameters. Where the
+        peak follows the first crack at once (a brittle split) it is the strength; where it
+        does not, the gap between them is the load the specimen carries with cracks."""
+        system, unit, load, share, spans = self.parts
+        if np.any(np.asarray(load) != 0.0):
+            raise InvalidParameterError("first_crack needs a test without side loads: its response is not "
+                                        "proportional to the platen's")
+        strain = 1e-6 * self.failure_strain(kn, jnp.max(jnp.asarray(tensile)), jnp.max(jnp.asarray(cohesion)))
+        result = squeeze(system, unit[:2], load[:2], share, spans, kn, kt, tensile, cohesion, tan_phi, strain, 0.0,
+                         relax=0)  # the hard law: a smoothed one is not quite linear even there
+        n, q = result.force[1, :, 0], jnp.abs(result.force[1, :, 1])
+        t, c = share * jnp.asarray(tensile), share * jnp.asarray(cohesion)
+        bonded = (t > 0) | (c > 0)
+        in_tension = bonded & (n > 0) & (t > 0)
+        by_tension = jnp.where(in_tension, t / jnp.where(in_tension, n, 1.0), jnp.inf)
+        shear = q + n * tan_phi  # |Q| - (c - N tan phi) grows as the load times this
+        sheared = bonded & (shear > 0)
+        by_shear = jnp.where(sheared, c / jnp.where(sheared, shear, 1.0), jnp.inf)
+        factor = jnp.minimum(jnp.min(by_tension), jnp.min(by_shear))
+        return self.stress_per_load * self.load(result)[1] * factor
+
     def load(self, result):
-        """The top platen's load per increment."""
-        return -jnp.sum(result.reaction[:, self.top, 1], axis=1)
+        """The top platen's load per increment (positive in the test's sense)."""
+        return self.sign * jnp.sum(result.reaction[:, self.top, 1], axis=1)
 
     def peak(self, result):
         return jnp.max(jnp.where(result.converged, self.load(result), -jnp.inf))
@@ -256,7 +286,7 @@ class PlatenTest:
 
     def bracketed(self, result) -> bool:
         """Whether the peak of ``result`` lies inside the fine window (host)."""
-        return len(self.fractions) - self.fine - 1 < self._peak_increment(result, self.top) < len(self.fractions) - 1
+        return len(self.fractions) - self.fine - 1 < self.peak_increment(result) < len(self.fractions) - 1
 
 
 class UniaxialTest(PlatenTest):
@@ -284,6 +314,28 @@ class BrazilianTest(PlatenTest):
         self.stress_per_load = 2.0 / (np.pi * self.diameter)  # BTS = 2 P / (pi D) (unit thickness)
 
 
+class TensionTest(PlatenTest):
+    """Direct tension of a block between glued platens, the top one pulled up
+    (:class:`PlatenTest`, same options but ``pull``): ``test.strength(result)`` is the peak
+    tensile stress (force per length of width), the material's tensile strength without the
+    Brazilian disc's compression under its flats."""
+
+    def __init__(self, specimen, **options):
+        super().__init__(specimen, pull=True, **options)
+        self.span = specimen_span(specimen)
+        self.stress_per_load = 1.0 / self.span
+
+    def failure_strain(self, kn, tensile, cohesion):
+        """The strain that brings a bond to its tensile strength: the tension peak comes
+        before any shear limit."""
+        return failure_strain(kn, tensile, tensile, float(self.packing.r.mean()))
+
+
+def tension_test(packing, **options) -> TensionTest:
+    """:class:`TensionTest`: ``test.strength(result)`` is the direct tensile strength."""
+    return TensionTest(packing, **options)
+
+
 def uniaxial_test(packing, **options) -> UniaxialTest:
     """:class:`UniaxialTest`: ``test.strength(result)`` is the UCS, ``test.modulus(result)``
     the initial modulus."""
@@ -303,8 +355,8 @@ def brazilian_test(packing, **options) -> BrazilianTest:
 
 
 class PlatenEnsemble:
-    """One platen test (``make``: :func:`uniaxial_test`, :func:`biaxial_test`'s class or
-    :func:`brazilian_test`) on every specimen of an ensemble of packings of one material:
+    """One platen test (``make``: :func:`uniaxial_test`, :func:`biaxial_test`'s class,
+    :func:`brazilian_test` or :func:`tension_test`) on every specimen of an ensemble of packings of one material:
     the specimens padded to one shape (:func:`ensemble_tests`) and run under one
     ``lax.map``, so that the ensemble is one compiled program, its mean strength and the
     gradient of that mean one call.
@@ -324,6 +376,7 @@ class PlatenEnsemble:
         self._top = jnp.asarray(top)
         self._scale = jnp.asarray([t.stress_per_load for t in self.tests])
         self._radius = jnp.asarray([float(t.packing.r.mean()) for t in self.tests])
+        self._sign = self.tests[0].sign
 
     def __len__(self) -> int:
         return len(self.tests)
@@ -346,9 +399,9 @@ class PlatenEnsemble:
 
         def one(member):
             (system, unit, load, share, spans), top, scale, radius, trav = member
-            strain = trav * failure_strain(kn, tensile, cohesion, radius)
+            strain = trav * failure_strain(kn, tensile, tensile if self._sign > 0 else cohesion, radius)
             result = squeeze(system, unit, load, share, spans, kn, kt, tensile, cohesion, tan_phi, strain, self.width)
-            platen = -jnp.sum(result.reaction[:, :, 1] * top, axis=1)
+            platen = self._sign * jnp.sum(result.reaction[:, :, 1] * top, axis=1)
             return scale * jnp.max(jnp.where(result.converged, platen, -jnp.inf))
 
         return jax.lax.map(one, (self._parts, self._top, self._scale, self._radius, travel))
@@ -373,21 +426,12 @@ def ensemble_padding(specimens, bond_gap: float) -> tuple[tuple[int, int], float
 
 
 def first_crack_bts(packing, width: float = 0.01, bond_gap: float = 1e-6):
-    """``run(kn, kt, tensile, cohesion, tan_phi) -> BTS`` at the first tensile crack of the
-    flattened disc ``packing`` between glued platens. Up to it the response is linear, so
-    the platen load that brings the most stretched bond to its tensile strength is
-    ``P_1 / max(N_1 / N+)`` from one small elastic increment: exact and smooth in the
-    parameters. A lattice of shear-plastic bonds keeps taking load after the first crack
-    (``tests/test_fracture.py``): for lattices this, not the peak, is the strength measure."""
-    run, top, _, _ = _platen_run(packing, bond_gap, width, np.array([0.0, 1.0]))
-    diameter = float(2.0 * np.max(np.linalg.norm(packing.x, axis=1) + packing.r))
-
-    def bts(kn, kt, tensile, cohesion, tan_phi):
-        result = run(kn, kt, tensile, cohesion, tan_phi, 1e-4 * failure_strain(kn, tensile, cohesion, packing.r.mean()))
-        stretch = jnp.max(result.force[1, :, 0]) / tensile
-        return 2.0 * (-jnp.sum(result.reaction[1, top, 1])) / (stretch * jnp.pi * diameter)
-
-    return bts
+    """``run(kn, kt, tensile, cohesion, tan_phi) -> BTS`` at the first crack of the
+    flattened disc ``packing`` between glued platens (:meth:`PlatenTest.first_crack`:
+    exact and smooth in the parameters). A lattice of shear-plastic bonds keeps taking
+    load after the first crack (``tests/test_fracture.py``): for lattices this, not the
+    peak, is the strength measure."""
+    return brazilian_test(packing, width=width, bond_gap=bond_gap).first_crack
 
 
 def gauge_test(nx: int = 8, ny: int = 6, gauges=None, squeeze: float = 1e-3):

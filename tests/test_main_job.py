@@ -7,12 +7,14 @@ finished checkpoint."""
 
 import json
 import shutil
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 from calibration.__main__ import main
 from calibration.main_job import LAB, SMALL, run_main_job
+from calibration.material import MAIN_JOB_LAW
 
 
 @pytest.fixture(scope="module")
@@ -67,3 +69,11 @@ def test_demo_command_names_bad_lab_data(tmp_path):
     bad.write_text('[[test]]\nname = "e"\ntype = "elastic"\nresults = { E = nan, nu = 0.26 }\n'
                    'uncertainty = { E = 0.01, nu = 0.02 }\n')
     assert main(["demo", "--out", str(tmp_path / "out"), "--lab", str(bad)]) == 2
+
+
+def test_the_benchmarks_law_is_the_shipped_main_jobs_result():
+    """The benchmarks' springs and bonds (:data:`calibration.material.MAIN_JOB_LAW`) are
+    the shipped report's, to the five digits they are written with."""
+    saved = json.loads((Path(__file__).parents[1] / "reports" / "main_job" / "result.json").read_text())
+    fitted = {**saved["elastic"]["values"], **saved["strength"]["values"]}
+    assert MAIN_JOB_LAW[:4] == pytest.approx([fitted[k] for k in ("kn", "kt", "tensile", "cohesion")], rel=5e-5)

@@ -10,7 +10,8 @@ import pytest
 import jaxdem as jd
 from calibration import Parameter, ParameterSet, fit
 from calibration.virtual_lab import (
-    PAST_PEAK, biaxial_test, brazilian_test, failure_strain, first_crack_bts, periodic_elastic_test, uniaxial_test,
+    PAST_PEAK, biaxial_test, brazilian_test, failure_strain, first_crack_bts, periodic_elastic_test, squeeze,
+    tension_test, uniaxial_test,
 )
 from helpers import shipped_cell, shipped_packing
 from jaxdem.errors import InvalidParameterError
@@ -27,6 +28,46 @@ def test_brazilian_first_crack_strength_is_linear_in_the_bond_strength():
 
 
 BTS_RATIO = 0.8933  # sigma_t / (N+ / 2r) at the first tensile crack, 7 disks across, k_t / k_n = 0.2 (measured)
+
+
+@pytest.mark.parametrize("make, name, cohesion, mode", [
+    (tension_test, "specimen", 10.0, "tension"), (brazilian_test, "disc", 10.0, "tension"),
+    (uniaxial_test, "specimen", 0.5, "shear")])
+def test_first_crack_is_where_the_hard_law_breaks_its_first_element(make, name, cohesion, mode):
+    # the hard law (width 0) run straight to (1 -+ 1e-6) of the first-crack load: intact below, broken above
+    # (1e-9 is below the solver: at 1 + 1e-9 the converged N / N+ read 1 - 1.3e-9)
+    test = make(shipped_packing(f"{name}-n60-gap0.05-seed2"), width=0.0)
+    law = (1.0, 0.35, 1e-3, cohesion * 1e-3, 0.5)
+    reading = float(test.first_crack(*law))
+    system, unit, load, share, spans = test.parts
+    probe = 1e-6 * float(test.failure_strain(1.0, 1e-3, cohesion * 1e-3))
+    small = squeeze(system, unit[:2], load[:2], share, spans, *law, probe, 0.0, relax=0)
+    at = probe * reading / float(test.stress_per_load * test.load(small)[1])
+    for factor, broken in ((1.0 - 1e-6, 0), (1.0 + 1e-6, 1)):
+        result = squeeze(system, unit[:2], load[:2], share, spans, *law, factor * at, 0.0, relax=0)
+        assert int(np.sum(np.asarray(result.intact[1]) < 0.5)) >= broken and bool(result.converged[1])
+        if not broken:
+            assert int(np.sum(np.asarray(result.intact[1]) < 0.5)) == 0
+            N, Q = np.asarray(result.force[1]).T
+            first = np.argmax(np.maximum(N / 1e-3, np.abs(Q) / (cohesion * 1e-3 - 0.5 * N)))
+            assert (N[first] > 0) == (mode == "tension")  # the criterion that governs
+    doubled = float(test.first_crack(1.0, 0.35, 2e-3, cohesion * 2e-3, 0.5))
+    assert doubled == pytest.approx(2.0 * reading, rel=1e-12)  # elastic up to it: linear in the strengths
+
+
+def test_direct_tension_peaks_at_its_first_crack():
+    # a brittle split: the hard law's peak is its first crack, to the fine path's 1 % steps
+    law = (1.0, 0.35, 1e-3, 1e-2, 0.5)
+    readings = {}
+    for width in (0.0, 0.05):
+        test = tension_test(shipped_packing("specimen-n60-gap0.05-seed2"), width=width).locate(*law)
+        result = test(*law)
+        assert test.bracketed(result) and float(test.load(result)[1]) > 0.0  # pulled: a positive load
+        readings[width] = float(test.strength(result)) / float(test.first_crack(*law))
+    assert 0.99 <= readings[0.0] <= 1.0 + 1e-9  # measured 0.9943
+    # measured 0.827: the law smoothed over 5 % of its strength softens the bonds that a uniform
+    # tension brings near their strength together, and reads the tensile strength 17 % low
+    assert 0.80 < readings[0.05] < 0.86
 
 
 def test_uniaxial_lattice_modulus():

@@ -53,8 +53,8 @@ class Increments:
     omega: float
     stop_after_drop: float | None
     chunk: int
-    relax: int = 0
-    max_increment: float | None = MAX_INCREMENT
+    relax: int
+    max_increment: float | None
 
     def options(self) -> dict:
         """Keyword arguments of :func:`~jaxdem.solve.incremental.run_increments`."""
