@@ -20,7 +20,8 @@ rectangles and Brazilian discs of ``--disks`` disks, ``--packings`` packings eac
   interlocking), each bond spanning its gap, so that once broken it carries compression
   only after the gap has closed (``span_gaps`` of the platen tests, ``BondParams.gap``);
 - cohesion well above the tensile strength (``c / N+``), and a steeper Mohr-Coulomb line
-  (``tan phi``, the bonds' and the cracks' friction);
+  (``tan phi``, the bonds' and the cracks' friction); ``k_t / k_n`` other than the main
+  job's (0.2 gives bonds across gaps granite's nu = 0.26);
 - sliding (frictionless) platens on the Brazilian disc (``bts_platens``): glued flats
   clamp a split disc's halves, which then go on carrying load as two columns; sliding
   ones let them part (``platens`` of the platen tests).
@@ -45,7 +46,9 @@ where a disc's peak lies far above its first crack, it did not split.
 
 Writes ``results/strength_remedies.{json,png}``. Run:
 ``python benchmarks/bench_strength_remedies.py [--disks 250] [--packings 8] [--only NAME ...] [--tests UCS BTS DTS]``
-(``--tests`` a subset, or ``--first-cracks`` only: added to the row already in the results file).
+(``--tests`` a subset, or ``--first-cracks`` only: added to the row already in the results file, or a row
+of its own; e.g. the disc's peak against its first crack at other sizes: ``--disks 500 --packings 4
+--tests BTS``).
 """
 
 from __future__ import annotations
@@ -103,6 +106,8 @@ VARIANTS = {  # name: (elements, radius multiplier, {remedy: value})
         (1, 0.0, {"range": 1.0, "cohesion": 20.0, "bts_platens": "sliding"}),
     "bonds across gaps <= 1.4, c/N+ = 10, sliding Brazilian platens":
         (1, 0.0, {"range": 1.4, "cohesion": 10.0, "bts_platens": "sliding"}),
+    "bonds across gaps <= 1.0, c/N+ = 10, k_t/k_n = 0.2, sliding Brazilian platens":
+        (1, 0.0, {"range": 1.0, "cohesion": 10.0, "kt_over_kn": 0.2, "bts_platens": "sliding"}),
     "bonds across gaps <= 1.0, c/N+ = 10, tan phi = 1, sliding Brazilian platens":
         (1, 0.0, {"range": 1.0, "cohesion": 10.0, "tan_phi": 1.0, "bts_platens": "sliding"}),
     "bonds across gaps <= 1.0, c/N+ = 10, tan phi = 2, sliding Brazilian platens":
@@ -176,7 +181,8 @@ def row(material, name, n, seeds, tests=tuple(TESTS), base=None, peaks=True):
     (:meth:`~calibration.virtual_lab.PlatenTest.first_crack`), added to the row ``base``
     when given (its other tests and values kept)."""
     elements, width, remedy = VARIANTS[name]
-    kn, kt, tensile, tan_phi = LAW[0], LAW[1], LAW[2], remedy.get("tan_phi", LAW[4])
+    kn, tensile, tan_phi = LAW[0], LAW[2], remedy.get("tan_phi", LAW[4])
+    kt = remedy.get("kt_over_kn", LAW[1] / LAW[0]) * kn
     cohesion = remedy.get("cohesion", LAW[3] / LAW[2]) * tensile
     reach = remedy.get("range", material.bond_gap)  # the largest gap bonded, in mean radii
     out, t0 = dict(base or {"name": name, "elements": elements, "width": width, "remedy": remedy, "disks": n,
@@ -207,9 +213,9 @@ def row(material, name, n, seeds, tests=tuple(TESTS), base=None, peaks=True):
                         "broken_at_peak": float(np.mean(broken)), "relax": RELAX, **cracks}
         else:
             out[key] = {**out[key], **cracks}
-    out["ratio"] = out["UCS"]["mean"] / out["BTS"]["mean"]
-    if "DTS" in out:
-        out["ratio_direct"] = out["UCS"]["mean"] / out["DTS"]["mean"]
+    for key, ratio in (("BTS", "ratio"), ("DTS", "ratio_direct")):
+        if "UCS" in out and key in out:
+            out[ratio] = out["UCS"]["mean"] / out[key]["mean"]
     out["run_s"] = out.get("run_s", 0.0) + time.perf_counter() - t0  # every run that made the row
     return out
 
@@ -232,17 +238,14 @@ def main():
     for name in args.only:
         same = [r for r in rows if r["name"] == name and r["disks"] == args.disks and r["packings"] == len(seeds)]
         partial = args.first_cracks or set(args.tests) != set(TESTS)
-        base = same[0] if same and partial else None
-        if base is None and partial:
-            raise SystemExit(f"{name!r}: no row of {args.disks} disks x {len(seeds)} packings to add "
-                             f"{args.tests} to; run all tests")
+        base = same[0] if same and partial else None  # without one, a partial run makes a row of its tests
         rows = [r for r in rows if not (r["name"] == name and r["disks"] == args.disks)]
         rows.append(row(material, name, args.disks, seeds, args.tests, base, peaks=not args.first_cracks))
         r = rows[-1]
         found = "  ".join(f"{k} {r[k]['mean'] / 1e6:6.1f} +- {r[k]['std'] / 1e6:5.1f} (first crack "
                           f"{r[k]['first_crack']['mean'] / 1e6:5.1f}, bracketed {r[k]['bracketed']}, broken at peak "
                           f"{r[k]['broken_at_peak']:.3f})" for k in TESTS if k in r and "first_crack" in r[k])
-        print(f"{name}: {found}  UCS/BTS {r['ratio']:5.2f}  UCS/DTS {r.get('ratio_direct', np.nan):5.2f}  "
+        print(f"{name}: {found}  UCS/BTS {r.get('ratio', np.nan):5.2f}  UCS/DTS {r.get('ratio_direct', np.nan):5.2f}  "
               f"{r['run_s']:.0f} s", flush=True)
         args.out.mkdir(parents=True, exist_ok=True)
         path.write_text(json.dumps({"law": LAW, "granite_ratio": GRANITE, "rows": rows}, indent=1))  # resumable
@@ -256,7 +259,8 @@ def plot(rows, path):
     import matplotlib.pyplot as plt
     import matplotlib.ticker
 
-    fig, ax = plt.subplots(figsize=(9, 1.0 + 0.22 * len(rows)))
+    fig, ax = plt.subplots(figsize=(9, 1.0 + 0.22 * sum("ratio" in r for r in rows)))
+    rows = [r for r in rows if "ratio" in r]
     names = [f"{r['name']} ({r['disks']})" for r in rows]
     ax.barh(names, [r["ratio"] for r in rows], color="tab:blue", label="UCS / BTS (peaks)")
     first = [(k, r["UCS"]["mean"] / r["BTS"]["first_crack"]["mean"]) for k, r in enumerate(rows)
