@@ -180,11 +180,12 @@ def squeeze(system, unit, load, share, spans, kn, kt, tensile, cohesion, tan_phi
                     relax=relax, max_increment=None if relax else MAX_INCREMENT)
 
 
-def failure_strain(kn, tensile, cohesion, radius=1.0):
+def failure_strain(kn, tensile, cohesion, radius=1.0, pull=False):
     """``max(N+, c) / (2 r k_n)``: the strain of a bond between two disks of ``radius`` that
     brings its normal force to the larger bond strength; platen paths are given in
-    multiples of it, so that they reach the peak whatever the strengths."""
-    return jnp.maximum(tensile, cohesion) / (2.0 * radius * kn)
+    multiples of it, so that they reach the peak whatever the strengths. A ``pull``ed
+    test's unit is ``N+ / (2 r k_n)``: its peak comes before any shear limit."""
+    return (tensile if pull else jnp.maximum(tensile, cohesion)) / (2.0 * radius * kn)
 
 
 class PlatenTest:
@@ -243,7 +244,7 @@ class PlatenTest:
         return self.run(kn, kt, tensile, cohesion, tan_phi, self.travel * self.failure_strain(kn, tensile, cohesion))
 
     def failure_strain(self, kn, tensile, cohesion):
-        return failure_strain(kn, tensile, cohesion, float(self.packing.r.mean()))
+        return failure_strain(kn, tensile, cohesion, float(self.packing.r.mean()), pull=self.sign > 0)
 
     def first_crack(self, kn, kt, tensile, cohesion, tan_phi):
         """The strength reading (:meth:`strength`'s measure) at which the first bond element
@@ -325,11 +326,6 @@ class TensionTest(PlatenTest):
         self.span = specimen_span(specimen)
         self.stress_per_load = 1.0 / self.span
 
-    def failure_strain(self, kn, tensile, cohesion):
-        """The strain that brings a bond to its tensile strength: the tension peak comes
-        before any shear limit."""
-        return failure_strain(kn, tensile, tensile, float(self.packing.r.mean()))
-
 
 def tension_test(packing, **options) -> TensionTest:
     """:class:`TensionTest`: ``test.strength(result)`` is the direct tensile strength."""
@@ -399,7 +395,7 @@ class PlatenEnsemble:
 
         def one(member):
             (system, unit, load, share, spans), top, scale, radius, trav = member
-            strain = trav * failure_strain(kn, tensile, tensile if self._sign > 0 else cohesion, radius)
+            strain = trav * failure_strain(kn, tensile, cohesion, radius, pull=self._sign > 0)
             result = squeeze(system, unit, load, share, spans, kn, kt, tensile, cohesion, tan_phi, strain, self.width)
             platen = self._sign * jnp.sum(result.reaction[:, :, 1] * top, axis=1)
             return scale * jnp.max(jnp.where(result.converged, platen, -jnp.inf))
