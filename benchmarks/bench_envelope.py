@@ -6,11 +6,12 @@ rectangles, ``--packings`` of them, at ``--confinements`` (MN/m: stress times
 thickness), for the main job's springs and bonds (per bond) as contact bonds and as
 bonds across gaps up to 1.0 mean radii (``span_gaps``). The Mohr-Coulomb fit gives the
 material's friction angle, Hoek-Brown's regression its ``m_i``: granite's are 50-60 deg
-and ~28. Increments that Newton and the secant iteration fail get dynamic relaxation
+and ~28. ``--targets-law``: instead, the law and reach of the four-target fit
+(``reports/targets/result.json``, :mod:`calibration.targets`), one row. Increments that Newton and the secant iteration fail get dynamic relaxation
 (:data:`calibration.virtual_lab.RELAX`).
 
 Writes ``results/envelope.json``. Run:
-``python benchmarks/bench_envelope.py [--disks 250] [--packings 4] [--confinements 0 2 4]``.
+``python benchmarks/bench_envelope.py [--disks 250] [--packings 4] [--confinements 0 2 4] [--targets-law]``.
 """
 
 from __future__ import annotations
@@ -29,6 +30,7 @@ from calibration.virtual_lab import RELAX
 
 HERE = Path(__file__).parent
 VARIANTS = {"contact bonds": None, "bonds across gaps <= 1.0": 1.0}  # name: bonded reach (mean radii), None: contacts
+TARGETS = HERE.parent / "reports" / "targets" / "result.json"  # the four-target fit's law
 
 
 def main():
@@ -37,17 +39,24 @@ def main():
     parser.add_argument("--packings", type=int, default=4)
     parser.add_argument("--confinements", type=float, nargs="+", default=[0.0, 2.0, 4.0])
     parser.add_argument("--only", nargs="+", choices=list(VARIANTS), default=list(VARIANTS))
+    parser.add_argument("--targets-law", action="store_true", help="the four-target fit's law and reach, one row")
     parser.add_argument("--out", type=Path, default=HERE / "results")
     args = parser.parse_args()
     material = Material()
     specimens = material.strength_specimens("rectangle", args.disks, material.seeds[: args.packings])[0]
-    rows = []
-    for name in args.only:
-        reach = VARIANTS[name]
+    path = args.out / "envelope.json"
+    rows = json.loads(path.read_text())["rows"] if path.exists() else []
+    variants = {name: (VARIANTS[name], LAW) for name in args.only}
+    if args.targets_law:
+        fitted = json.loads(TARGETS.read_text())
+        variants = {f"four-target law, bonds across gaps <= {fitted['setup']['reach']:g}":
+                    (fitted["setup"]["reach"], tuple(fitted["law"].values()))}
+    for name, (reach, law) in variants.items():
         t0 = time.perf_counter()
-        found = envelope(specimens, np.asarray(args.confinements) * 1e6, LAW,
+        found = envelope(specimens, np.asarray(args.confinements) * 1e6, law,
                          material.bond_gap if reach is None else reach, span_gaps=reach is not None)
-        rows.append({"name": name, "disks": args.disks, "packings": args.packings, "relax": RELAX,
+        rows = [r for r in rows if not (r["name"] == name and r["disks"] == args.disks)]
+        rows.append({"name": name, "law": list(law), "disks": args.disks, "packings": args.packings, "relax": RELAX,
                      "sigma_3": found.sigma_3.tolist(), "sigma_1": found.sigma_1.tolist(),
                      "sigma_1_mean": found.sigma_1.mean(axis=1).tolist(), "sigma_1_std":
                      found.sigma_1.std(axis=1, ddof=1).tolist(), "phi_deg": found.phi, "cohesion": found.cohesion,
@@ -56,7 +65,7 @@ def main():
         print(f"{name:26s} sigma_1 {np.round(np.asarray(r['sigma_1_mean']) / 1e6, 1)} MN/m  phi {r['phi_deg']:.1f} deg"
               f"  m_i {r['m_i']:.1f}  {r['run_s']:.0f} s", flush=True)
         args.out.mkdir(parents=True, exist_ok=True)
-        (args.out / "envelope.json").write_text(json.dumps({"law": LAW, "rows": rows}, indent=1))
+        path.write_text(json.dumps({"law": LAW, "rows": rows}, indent=1))
 
 
 if __name__ == "__main__":

@@ -140,38 +140,6 @@ def element_strengths(specimen, bond_gap, joint, remedy, seed, kn, tensile, cohe
     return jnp.asarray(tensile * factor), jnp.asarray(cohesion * factor), gap
 
 
-RECENTRE = 3  # fine paths re-centred on their peak before a test counts as not bracketed
-
-
-def peak(test, kn, kt, tensile, cohesion, tan_phi, strain_unit, gap=None):
-    """The strength of ``test`` with per-element strengths: the platen path located as
-    :meth:`calibration.virtual_lab.PlatenTest.locate` does (coarse to 10 or 30 failure
-    strains ``strain_unit``), then fine paths re-centred on their peak until it lies
-    inside the fine window (at most ``RECENTRE`` times; a high ``c / N+`` puts the peak
-    far from the coarse estimate), and the largest load of the fine runs. Returns
-    ``(strength, bracketed, broken)``: ``broken`` is the share of the breakable elements
-    (those with a strength) broken at the peak."""
-    steps = len(test.fractions) - 1
-    for upto in (10.0, 30.0):
-        at = test.peak_increment(test.coarse(kn, kt, tensile, cohesion, tan_phi, upto * strain_unit, gap))
-        if at < steps:
-            break
-    travel, best, bracketed, broken = max(at, 1) / steps * upto, -np.inf, False, np.nan
-    breakable = np.asarray(tensile) > 0
-    for _ in range(RECENTRE + 1):
-        result = test.run(kn, kt, tensile, cohesion, tan_phi, travel * strain_unit, gap)
-        strength = float(test.strength(result))
-        if strength > best:
-            best = strength
-            intact = np.asarray(result.intact)[test.peak_increment(result)]
-            broken = float(np.mean(intact[breakable] < 0.5))
-        bracketed = bool(test.bracketed(result))
-        if bracketed:
-            break
-        travel *= test.fractions[test.peak_increment(result)]
-    return best, bracketed, broken
-
-
 TESTS = {"UCS": ("rectangle", uniaxial_test), "BTS": ("disc", brazilian_test), "DTS": ("rectangle", tension_test)}
 
 
@@ -199,7 +167,8 @@ def row(material, name, n, seeds, tests=tuple(TESTS), base=None, peaks=True):
                                           platens)
             first.append(float(test.first_crack(kn, kt, t, c, tan_phi)) if gap is None else np.nan)
             if peaks:
-                strength, ok, share = peak(test, kn, kt, t, c, tan_phi, test.failure_strain(kn, tensile, cohesion), gap)
+                strength, ok, share = test.located_peak(kn, kt, t, c, tan_phi, test.failure_strain(kn, tensile, cohesion),
+                                                         gap)
                 values.append(strength)
                 bracketed += ok
                 broken.append(share)

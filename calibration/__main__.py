@@ -15,6 +15,10 @@ size-effect study (:mod:`calibration.size_effect`), on a Dask cluster with
 Every command keeps its compiled programs on disk (:mod:`jaxdem.compile_cache`) unless
 ``python -m calibration --no-compile-cache COMMAND ...`` is given.
 
+``python -m calibration targets --out DIR [--lab LAB.toml] [--small]``: the four-target fit
+(:mod:`calibration.targets`): E, nu, UCS and BTS of the granite together, with bonds across
+gaps and the Brazilian disc read at its first crack; a killed run resumes.
+
 ``python -m calibration rve --out DIR [--small]``: the representative-size study
 (:mod:`calibration.rve`): E, nu, UCS and BTS of the main job's material against specimen
 size, mean +- std over its packings; a killed run resumes from ``DIR/rve_store.json``."""
@@ -55,6 +59,10 @@ def main(argv=None) -> int:
                        help="shard the realisations over all JAX devices")
     study.add_argument("--scheduler", default=None,
                        help="run the chunks on a Dask cluster: its scheduler's address (tcp://HOST:8786)")
+    targets = sub.add_parser("targets", help="E, nu, UCS and BTS of the granite together: bonds across gaps (an hour)")
+    targets.add_argument("--out", type=Path, default=Path("out/targets"))
+    targets.add_argument("--lab", type=Path, default=None, help="lab file (default: the shipped granite)")
+    targets.add_argument("--small", action="store_true", help="60-disk specimens, two packings (as in the tests)")
     rve = sub.add_parser("rve", help="E, nu, UCS and BTS against specimen size over packings (representative sizes)")
     rve.add_argument("--out", type=Path, default=Path("out/rve"))
     rve.add_argument("--small", action="store_true", help="two sizes per property, two packings (as in the tests)")
@@ -66,6 +74,8 @@ def main(argv=None) -> int:
         return _rve(args)
     if args.command == "demo":
         return _demo(args)
+    if args.command == "targets":
+        return _targets(args)
     if args.command == "study":
         return _study(args)
 
@@ -105,6 +115,22 @@ def _demo(args) -> int:
     print((args.out / "report.md").read_text())
     print(f"wrote {args.out}/report.md, result.json, gauges.png, strength.png, history.png")
     return 0  # done; report.md says which targets the material cannot reach
+
+
+def _targets(args) -> int:
+    from jaxdem.errors import JaxdemError
+
+    from .main_job import LAB
+    from .targets import SMALL_TARGETS, TargetSetup, run_targets
+
+    try:
+        result = run_targets(args.out, args.lab or LAB, SMALL_TARGETS if args.small else TargetSetup())
+    except (JaxdemError, RuntimeError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    print((args.out / "report.md").read_text())
+    print(f"wrote {args.out}/report.md, result.json")
+    return 0 if all(t.get("within", True) for t in result["targets"].values()) else 1
 
 
 def _rve(args) -> int:

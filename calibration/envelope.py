@@ -78,25 +78,23 @@ def _pairs(sigma_3, sigma_1):
 
 
 def envelope(specimens, confinements, law, bond_gap: float, joint=(1, 0.0), resolution: float = 0.01,
-             window=(0.5, 2.0), upto: float = 30.0, span_gaps: bool = False) -> Envelope:
+             window=(0.5, 2.0), span_gaps: bool = False) -> Envelope:
     """The :class:`Envelope` of ``specimens`` (UCS rectangles, one material) under the
     bond ``law`` ``(k_n, k_t, N+, c, tan_phi)`` (per bond) at ``confinements`` (stresses
     times thickness, 0 for the UCS), bonds of ``joint = (elements, radius multiplier)``
     across gaps up to ``bond_gap``, spanning them with ``span_gaps`` (bonds across gaps).
-    Every test is located first within ``upto`` failure strains
-    (:meth:`~calibration.virtual_lab.PlatenTest.locate`; a specimen that still hardens
-    there is named), and a peak outside its fine window is named."""
+    Every peak is located (:meth:`~calibration.virtual_lab.PlatenTest.located_peak`: within
+    10, else 30, failure strains, the fine path re-centred on it); one still outside its
+    fine window is named."""
     confinements = np.asarray(confinements, dtype=np.float64)
     peaks = np.zeros((confinements.size, len(specimens)))
     for a, sigma_3 in enumerate(confinements):
         make = partial(biaxial_test, confinement=float(sigma_3), width=0.0, bond_gap=bond_gap, joint=joint,
                        resolution=resolution, window=window, span_gaps=span_gaps)
         for b, specimen in enumerate(specimens):
-            test = make(specimen).locate(*law, upto=upto)
-            result = test(*law)
-            if not test.bracketed(result):
+            peaks[a, b], bracketed, _ = make(specimen).located_peak(*law)
+            if not bracketed:
                 raise InvalidParameterError(f"specimen {b} at confinement {sigma_3:g}: the peak left the fine window")
-            peaks[a, b] = float(test.strength(result))
     mean = peaks.mean(axis=1)
     phi, cohesion, sigma_c = mohr_coulomb(confinements, mean)
     m_i, sigma_c_hb = hoek_brown(confinements, mean)

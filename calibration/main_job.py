@@ -104,20 +104,11 @@ def run_main_job(out, lab=LAB, material: Material = Material(), tunnel: Tunnel |
                         len(gauge_lab.curve["squeeze"]), thickness)
     stages, origins = {}, {}
     E2, nu = elastic_lab.results["E"] * thickness, elastic_lab.results["nu"]
-    springs = ParameterSet((Parameter("kn", 0.1 * E2, "log"), Parameter("kt", 0.01 * E2, "log")))
+    springs = spring_parameters(E2)
 
     # 1. springs from E and nu: the mean over the periodic cells of every packing
     cells, origins["periodic cell"] = zip(*(material.periodic_cell(seed) for seed in material.seeds))
-    cell_tests = [periodic_elastic_test(c) for c in cells]
-
-    def elastic(kn, kt):  # (K, 2): E t and nu of every cell
-        return jnp.stack([t(kn, kt) for t in cell_tests])
-
-    target = jnp.array([E2, nu])
-    sigma_e = _with_ensemble_error(jnp.array([elastic_lab.uncertainty["E"], elastic_lab.uncertainty["nu"]]) * target,
-                                   elastic(**springs.physical(springs.initial())))
-    stages["elastic"] = _stage("elastic", lambda p: (jnp.mean(elastic(p["kn"], p["kt"]), axis=0) - target) / sigma_e,
-                               springs, {"E t (N/m)": E2, "nu": nu}, out, max_steps, key)
+    stages["elastic"], elastic = fit_springs(cells, elastic_lab, thickness, out, max_steps, key)
     kn, kt = (stages["elastic"]["result"].values[k] for k in ("kn", "kt"))
 
     # 2. bond strengths from UCS and BTS: the means over rectangles and discs of every packing
@@ -185,6 +176,31 @@ def run_main_job(out, lab=LAB, material: Material = Material(), tunnel: Tunnel |
     }
     _write(out, stages, summary, material, tunnel, (E2, nu))
     return stages
+
+
+def spring_parameters(E2) -> ParameterSet:
+    """``k_n, k_t`` (log), started from ``E t`` (the springs' scale)."""
+    return ParameterSet((Parameter("kn", 0.1 * E2, "log"), Parameter("kt", 0.01 * E2, "log")))
+
+
+def fit_springs(cells, elastic_lab, thickness, out, max_steps, key):
+    """``(stage, elastic)``: ``k_n, k_t`` fitted so that the mean E t and nu over the periodic
+    ``cells`` (contact topologies) are the lab's (``elastic_lab``: E, nu and their relative
+    uncertainties, the ensemble's standard error added); ``elastic(kn, kt)``: ``(K, 2)``,
+    every cell's E t and nu."""
+    cell_tests = [periodic_elastic_test(c) for c in cells]
+
+    def elastic(kn, kt):
+        return jnp.stack([t(kn, kt) for t in cell_tests])
+
+    E2, nu = elastic_lab.results["E"] * thickness, elastic_lab.results["nu"]
+    springs = spring_parameters(E2)
+    target = jnp.array([E2, nu])
+    sigma = _with_ensemble_error(jnp.array([elastic_lab.uncertainty["E"], elastic_lab.uncertainty["nu"]]) * target,
+                                 elastic(**springs.physical(springs.initial())))
+    stage = _stage("elastic", lambda p: (jnp.mean(elastic(p["kn"], p["kt"]), axis=0) - target) / sigma,
+                   springs, {"E t (N/m)": E2, "nu": nu}, out, max_steps, key)
+    return stage, elastic
 
 
 def material_cell(material: Material, seed: int):

@@ -78,12 +78,15 @@ class Material:
     twins: tuple = (5e-3, 3.5e-3, 2.5e-3)
     twin_seeds: tuple = tuple(range(16))
 
-    def periodic_cell(self, seed: int | None = None):
-        """``(topology, origin)``: the contact topology of the periodic cell (mean radius 1;
-        the moduli are scale-free), of the first seed unless ``seed`` is given."""
-        cell, origin = specimen("cell", self.cell, self.seeds[0] if seed is None else seed, self.bond_gap,
+    def periodic_cell(self, seed: int | None = None, reach: float | None = None, n: int | None = None):
+        """``(topology, origin)``: the contact topology of the periodic cell of ``n`` disks
+        (default :attr:`cell`; mean radius 1; the moduli are scale-free), of the first seed
+        unless ``seed`` is given, bonded across gaps up to ``reach`` mean radii (default
+        :attr:`bond_gap`: the cut's own bonds)."""
+        cell, origin = specimen("cell", n or self.cell, self.seeds[0] if seed is None else seed, self.bond_gap,
                                 self.fraction)
-        return jd.detect_contacts(cell.packing, cell=cell.cell, contact_tol=self.bond_gap), origin
+        reach = self.bond_gap if reach is None else reach
+        return jd.detect_contacts(cell.packing, cell=cell.cell, contact_tol=reach), origin
 
     def strength_specimens(self, kind: str, n: int | None = None, seeds=None):
         """``(specimens, origins)``: the UCS rectangles (``kind = "rectangle"``) or Brazilian

@@ -103,8 +103,10 @@ def write_main_job_report(out: Path, stages: dict, summary: dict, material, tunn
     lines += [f"| {k} | {'yes' if v else 'no'} |" for k, v in reached.items()]
     if abs(mean_s[0] / mean_s[1] / (target[0] / target[1]) - 1.0) > u["UCS"] + u["BTS"]:
         lines += ["", "UCS and BTS are not both reachable: UCS/BTS of the lab {:.1f}, of the material {:.2f} at best "
-                  "over the N+/c scan. This is the limit of the bond model (contact bonds on disks), not of the "
-                  "fit: a bond with width (flat joints, issue 14) is needed.".format(
+                  "over the N+/c scan. This is the limit of contact bonds read at their peaks, not of the fit; "
+                  "flat joints do not lift it. Bonds across gaps with a high cohesion, the Brazilian disc read at "
+                  "its first crack, reach all four targets: `python -m calibration targets` "
+                  "(`calibration.targets`).".format(
                       target[0] / target[1], max(q for _, q in stages["strength"]["ratio_scan"]))]
     lines += ["", "## Specimens (mean +- std over the packings)", "",
               "| specimen | disks | area fraction | interior fraction | coordination | interior coordination | "

@@ -112,6 +112,23 @@ class BrittleSpecimen(eqx.Module):
                                       max_breaks=self.steps)
         return self.stress_per_load * peak, info
 
+    def first_crack(self, kn, kt, tensile, cohesion, tan_phi, joint_width=None):
+        """The strength reading at the first break of the hard law (the first step of
+        :meth:`peak`'s saw-tooth), exactly and differentiably: one linear solve under the unit
+        platen motion gives every bond's ``(N, Q)`` per unit load, and the smallest
+        :func:`~jaxdem.solve.sequential.failure_multipliers` over the breakable bonds scales
+        the platen's reading. Linear in the strengths while one criterion governs; the
+        Brazilian disc's tensile strength where it splits at its first crack."""
+        from jaxdem.geometry.flat_joints import widen
+        from jaxdem.solve.sequential import failure_multipliers
+
+        system = self.system if joint_width is None else widen(self.system, self.lever, joint_width, self.joint_width)
+        kn, kt, tensile, cohesion = (self.share * jnp.asarray(v) for v in (kn, kt, tensile, cohesion))
+        sol = jd.solve.solve_static(system, jd.spfc_params(system, kn, kt, prescribed=self.unit))
+        lam_t, lam_s = failure_multipliers(sol.contact_force, tensile, cohesion, tan_phi, self.breakable)
+        reading = jnp.sum(self.weights * sol.reaction)
+        return self.stress_per_load * jnp.min(jnp.minimum(lam_t, lam_s)) * reading
+
     def flexibility(self, kn, kt):
         """:func:`~jaxdem.solve.sequential.flexibility_matrix` of the specimen (jitted)."""
         return eqx.filter_jit(flexibility_matrix)(self.system, kn, kt)
@@ -211,6 +228,7 @@ class StrengthEnsemble:
         self.stacked = specimen_ensemble(specimens, kind, bond_gap, steps, joint)
         # lax.map, not vmap: the members' sparsity patterns differ, and KLU batches one pattern only
         self._run = jax.jit(lambda stacked, *law: jax.lax.map(lambda s: s.peak(*law), stacked))
+        self._first = jax.jit(lambda stacked, *law: jax.lax.map(lambda s: s.first_crack(*law), stacked))
 
     def __len__(self) -> int:
         return int(self.stacked.stress_per_load.shape[0])
@@ -223,6 +241,10 @@ class StrengthEnsemble:
 
     def __call__(self, *law, **joint):
         return self.run(*law, **joint)[0]
+
+    def first_crack(self, kn, kt, tensile, cohesion, tan_phi, joint_width=None):
+        """``(K,)``: every member's :meth:`BrittleSpecimen.first_crack` (jitted, ``lax.map``)."""
+        return self._first(self.stacked, kn, kt, tensile, cohesion, tan_phi, joint_width)
 
     def info(self, *law, **joint):
         return self.run(*law, **joint)[1]

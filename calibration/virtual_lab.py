@@ -25,6 +25,7 @@ import numpy as np
 
 import jaxdem as jd
 from jaxdem.errors import InvalidParameterError
+from jaxdem.solve.sequential import failure_multipliers
 
 
 def periodic_elastic_test(topology):
@@ -41,6 +42,7 @@ def periodic_elastic_test(topology):
 
 
 PAST_PEAK = 0.2  # a platen run stops when its load has fallen this fraction below its peak
+RECENTRE = 3  # fine paths re-centred on their peak before a located peak counts as not bracketed
 RELAX = 20_000  # dynamic-relaxation steps of an increment that Newton and the secant iteration fail
 
 
@@ -234,6 +236,37 @@ class PlatenTest:
         self.travel *= self.fractions[self.peak_increment(self(kn, kt, tensile, cohesion, tan_phi))]
         return self
 
+    def located_peak(self, kn, kt, tensile, cohesion, tan_phi, strain_unit=None, gap=None):
+        """``(strength, bracketed, broken)`` with strengths that may be per element (host):
+        the platen path located as :meth:`locate` does (coarse to 10, else 30, failure
+        strains ``strain_unit``, default :meth:`failure_strain` of the largest strengths),
+        then fine paths re-centred on their peak until it lies inside the fine window (at
+        most :data:`RECENTRE` times: a high ``c / N+`` puts the peak far from the coarse
+        estimate); ``strength`` is the largest of the fine runs' and ``broken`` the share of
+        the elements with a strength broken at it. ``gap``: installation gaps
+        (:func:`squeeze`). Leaves :attr:`travel` alone."""
+        if strain_unit is None:
+            strain_unit = self.failure_strain(kn, jnp.max(jnp.asarray(tensile)), jnp.max(jnp.asarray(cohesion)))
+        steps = len(self.fractions) - 1
+        for upto in (10.0, 30.0):
+            at = self.peak_increment(self.coarse(kn, kt, tensile, cohesion, tan_phi, upto * strain_unit, gap))
+            if at < steps:
+                break
+        travel, best, bracketed, broken = max(at, 1) / steps * upto, -np.inf, False, np.nan
+        breakable = np.broadcast_to(np.asarray(tensile) > 0, (self.parts[3].shape[0],))
+        for _ in range(RECENTRE + 1):
+            result = self.run(kn, kt, tensile, cohesion, tan_phi, travel * strain_unit, gap)
+            strength = float(self.strength(result))
+            if strength > best:
+                best = strength
+                intact = np.asarray(result.intact)[self.peak_increment(result)]
+                broken = float(np.mean(intact[breakable] < 0.5))
+            bracketed = bool(self.bracketed(result))
+            if bracketed:
+                break
+            travel *= self.fractions[self.peak_increment(result)]
+        return best, bracketed, broken
+
     def peak_increment(self, result) -> int:
         """The converged increment of the largest load (host)."""
         return int(np.argmax(np.where(np.asarray(result.converged), np.asarray(self.load(result)), -np.inf)))
@@ -262,16 +295,11 @@ class PlatenTest:
         strain = 1e-6 * self.failure_strain(kn, jnp.max(jnp.asarray(tensile)), jnp.max(jnp.asarray(cohesion)))
         result = squeeze(system, unit[:2], load[:2], share, spans, kn, kt, tensile, cohesion, tan_phi, strain, 0.0,
                          relax=0)  # the hard law: a smoothed one is not quite linear even there
-        n, q = result.force[1, :, 0], jnp.abs(result.force[1, :, 1])
         t, c = share * jnp.asarray(tensile), share * jnp.asarray(cohesion)
         bonded = (t > 0) | (c > 0)
-        in_tension = bonded & (n > 0) & (t > 0)
-        by_tension = jnp.where(in_tension, t / jnp.where(in_tension, n, 1.0), jnp.inf)
-        shear = q + n * tan_phi  # |Q| - (c - N tan phi) grows as the load times this
-        sheared = bonded & (shear > 0)
-        by_shear = jnp.where(sheared, c / jnp.where(sheared, shear, 1.0), jnp.inf)
-        factor = jnp.minimum(jnp.min(by_tension), jnp.min(by_shear))
-        return self.stress_per_load * self.load(result)[1] * factor
+        by_tension, by_shear = failure_multipliers(result.force[1], t, c, tan_phi, bonded)
+        by_tension = jnp.where(t > 0, by_tension, jnp.inf)  # no tensile strength: it breaks in shear first
+        return self.stress_per_load * self.load(result)[1] * jnp.min(jnp.minimum(by_tension, by_shear))
 
     def load(self, result):
         """The top platen's load per increment (positive in the test's sense)."""

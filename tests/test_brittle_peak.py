@@ -138,6 +138,25 @@ def test_ensemble_is_its_members_and_scales_with_the_strengths():
     assert np.asarray(info.bracketed).all() and np.asarray(info.settled).all()
 
 
+@pytest.mark.parametrize("law, kind", [(LAW, "disc"), (SLIP, "rectangle")], ids=["tension", "shear"])
+def test_first_crack_is_the_searchs_first_break_and_differentiable(law, kind):
+    specimen, b = _specimen(kind)
+    f = jax.jit(lambda x: b.first_crack(*(law[:5] * x)))
+    x = np.ones(5)
+    first = float(f(x))
+    searched = float(np.asarray(b.peak(*law)[1].load)[0] * b.stress_per_load)
+    assert abs(first / searched - 1.0) < 1e-12  # measured 3e-14 (1 000-disk ensembles)
+    g = np.asarray(jax.grad(f)(jnp.asarray(x)))
+    fd = central_difference(f, x, 1e-6)
+    np.testing.assert_allclose(g, fd, rtol=1e-6, atol=1e-9 * first)
+    # linear in the strengths; the springs enter through k_t / k_n alone (one criterion governs)
+    strengths = np.abs(g[2:4]) > 1e-9 * first
+    assert strengths.sum() == 1 and abs(g[2:4].sum() / first - 1.0) < 1e-9
+    assert abs((g[0] + g[1]) / first) < 1e-8
+    ensemble = StrengthEnsemble([specimen], "brazilian" if kind == "disc" else "uniaxial", MATERIAL.bond_gap, steps=80)
+    assert abs(float(ensemble.first_crack(*law[:5])[0]) / first - 1.0) < 1e-9
+
+
 def test_bad_law_values_are_named():
     _, b = _specimen("rectangle")
     with pytest.raises(InvalidParameterError, match="kn"):
