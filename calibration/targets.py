@@ -62,7 +62,7 @@ class TargetSetup:
     """The four-target fit's material and sizes (module docstring): ``reach`` the largest gap
     bonded (mean radii), ``disks`` of the UCS rectangles and Brazilian discs of the ratio
     stage, ``final_disks`` those on which ``N+`` is set and every test is read at the fitted
-    law (default ``disks``; UCS/BTS moves little with size, the strengths do), ``cell`` the
+    law (``None``: ``disks``; UCS/BTS moves little with size, the strengths do), ``cell`` the
     periodic cells' (the packings: ``material.seeds``), ``bracket`` the first two
     ``rho = c / N+``, ``tolerance`` on ``|log(UCS/BTS) - log(lab)|``, ``evaluations`` the
     most ensemble evaluations of the ratio stage, ``bts_platens`` the disc's platens."""
@@ -88,9 +88,9 @@ class TargetFit:
     def __init__(self, setup: TargetSetup, disks: int | None = None):
         m = setup.material
         self.setup = setup
-        rectangles, self.origins = m.strength_specimens("rectangle", disks or setup.disks)
+        rectangles, rectangle_origins = m.strength_specimens("rectangle", disks or setup.disks)
         discs, disc_origins = m.strength_specimens("disc", disks or setup.disks)
-        self.origins = {"UCS rectangle": self.origins, "Brazilian disc": disc_origins}
+        self.origins = {"UCS rectangle": rectangle_origins, "Brazilian disc": disc_origins}
         self.ucs = ensemble_tests(rectangles, uniaxial_test, setup.reach, span_gaps=True)
         self.bts = ensemble_tests(discs, brazilian_test, setup.reach, span_gaps=True, platens=setup.bts_platens)
         self.dts = ensemble_tests(rectangles, tension_test, setup.reach, span_gaps=True)
@@ -144,6 +144,7 @@ def solve_ratio(evaluate, goal: float, bracket, tolerance: float, evaluations: i
             (a, fa), b = (b, fb), b + np.log(2.0)
             fb = misfit(np.exp(b))
         used += 1
+
     def best():  # the evaluated rho of the smallest misfit, and that misfit
         rho = min(store, key=lambda k: abs(np.log(_ratio(store[k]) / goal)))
         return float(rho), abs(np.log(_ratio(store[rho]) / goal))
