@@ -59,7 +59,9 @@ SMALL = Material(cell=150, specimen=40, disc=40, seeds=(0, 1), ratios=(0.3, 1.0)
                  twin_seeds=(0, 1))
 
 
-def _find(tests, kind, keys):
+def find_test(tests, kind, keys):
+    """The first lab test of type ``kind`` that has every one of ``keys`` (a result or a
+    curve column); a named :class:`~calibration.labdata.LabDataError` if none does."""
     for t in tests:
         if t.type == kind and all(k in t.results or k in t.curve for k in keys):
             return t
@@ -94,9 +96,9 @@ def run_main_job(out, lab=LAB, material: Material = Material(), tunnel: Tunnel |
     tests = load_lab(lab)
     key = hashlib.sha1(repr((Path(lab).read_bytes(), material, tunnel, max_steps, strength_steps)).encode()
                        ).hexdigest()[:10]
-    elastic_lab = _find(tests, "elastic", ("E", "nu"))
-    ucs_lab, bts_lab = _find(tests, "uniaxial", ("UCS",)), _find(tests, "brazilian", ("BTS",))
-    gauge_lab = _find(tests, "gauges", GAUGES)
+    elastic_lab = find_test(tests, "elastic", ("E", "nu"))
+    ucs_lab, bts_lab = find_test(tests, "uniaxial", ("UCS",)), find_test(tests, "brazilian", ("BTS",))
+    gauge_lab = find_test(tests, "gauges", GAUGES)
     thickness = gauge_lab.specimen.get("thickness", 1.0)
     if tunnel is None:
         s = gauge_lab.specimen

@@ -43,6 +43,7 @@ and ``result.json``.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import time
@@ -52,7 +53,7 @@ from pathlib import Path
 import numpy as np
 
 from .labdata import load_lab
-from .main_job import LAB, _find, fit_springs
+from .main_job import LAB, find_test, fit_springs
 from .material import Material, mean_and_spread
 from .virtual_lab import brazilian_test, ensemble_tests, tension_test, uniaxial_test
 
@@ -88,12 +89,23 @@ class TargetFit:
     def __init__(self, setup: TargetSetup, disks: int | None = None):
         m = setup.material
         self.setup = setup
-        rectangles, rectangle_origins = m.strength_specimens("rectangle", disks or setup.disks)
-        discs, disc_origins = m.strength_specimens("disc", disks or setup.disks)
+        self.rectangles, rectangle_origins = m.strength_specimens("rectangle", disks or setup.disks)
+        self.discs, disc_origins = m.strength_specimens("disc", disks or setup.disks)
         self.origins = {"UCS rectangle": rectangle_origins, "Brazilian disc": disc_origins}
-        self.ucs = ensemble_tests(rectangles, uniaxial_test, setup.reach, span_gaps=True)
-        self.bts = ensemble_tests(discs, brazilian_test, setup.reach, span_gaps=True, platens=setup.bts_platens)
-        self.dts = ensemble_tests(rectangles, tension_test, setup.reach, span_gaps=True)
+
+    # the tests are built on first use: a resumed fit reads the ratio stage's from its store
+    @functools.cached_property
+    def ucs(self):
+        return ensemble_tests(self.rectangles, uniaxial_test, self.setup.reach, span_gaps=True)
+
+    @functools.cached_property
+    def bts(self):
+        return ensemble_tests(self.discs, brazilian_test, self.setup.reach, span_gaps=True,
+                              platens=self.setup.bts_platens)
+
+    @functools.cached_property
+    def dts(self):
+        return ensemble_tests(self.rectangles, tension_test, self.setup.reach, span_gaps=True)
 
     def cells(self):
         """The periodic cells' topologies bonded to ``reach`` and their origins."""
@@ -182,8 +194,8 @@ def run_targets(out, lab=LAB, setup: TargetSetup = TargetSetup(), max_steps: int
         path.with_suffix(".tmp").write_text(json.dumps(store, indent=1))
         path.with_suffix(".tmp").replace(path)
 
-    elastic_lab = _find(tests, "elastic", ("E", "nu"))
-    ucs_lab, bts_lab = _find(tests, "uniaxial", ("UCS",)), _find(tests, "brazilian", ("BTS",))
+    elastic_lab = find_test(tests, "elastic", ("E", "nu"))
+    ucs_lab, bts_lab = find_test(tests, "uniaxial", ("UCS",)), find_test(tests, "brazilian", ("BTS",))
     thickness = ucs_lab.specimen.get("thickness", 1.0)
     target = {"UCS": ucs_lab.results["UCS"] * thickness, "BTS": bts_lab.results["BTS"] * thickness}
     goal = target["UCS"] / target["BTS"]
