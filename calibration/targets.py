@@ -52,10 +52,12 @@ from pathlib import Path
 
 import numpy as np
 
+from jaxdem.errors import InvalidParameterError
+
 from .labdata import load_lab
 from .main_job import LAB, find_test, fit_springs
 from .material import Material, mean_and_spread
-from .virtual_lab import brazilian_test, ensemble_tests, tension_test, uniaxial_test
+from .virtual_lab import PLATENS, brazilian_test, ensemble_tests, tension_test, uniaxial_test
 
 
 @dataclass(frozen=True)
@@ -77,6 +79,18 @@ class TargetSetup:
     tolerance: float = 0.02
     evaluations: int = 8
     bts_platens: str = "sliding"
+
+    def __post_init__(self):
+        low, high = self.bracket if len(self.bracket) == 2 else (np.nan, np.nan)
+        checks = {"reach": self.reach > 0, "disks": self.disks > 0, "cell": self.cell > 0,
+                  "final_disks": self.final_disks is None or self.final_disks > 0,
+                  "bracket": bool(0 < low < high < np.inf), "tolerance": self.tolerance > 0,
+                  "evaluations": self.evaluations >= 2, "bts_platens": self.bts_platens in PLATENS}
+        for name, ok in checks.items():
+            if not ok:
+                raise InvalidParameterError(f"TargetSetup.{name} = {getattr(self, name)!r} is not valid: reach, "
+                                            "disks, cell, final_disks and tolerance are positive, bracket two "
+                                            f"c/N+ with 0 < low < high, evaluations >= 2, bts_platens one of {PLATENS}")
 
 
 SMALL_TARGETS = TargetSetup(material=Material(seeds=(0, 1)), disks=60, final_disks=None, cell=100)  # the tests' and --small

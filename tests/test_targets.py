@@ -14,7 +14,8 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from calibration.targets import SMALL_TARGETS, TargetFit, run_targets, solve_ratio
+from calibration.targets import SMALL_TARGETS, TargetFit, TargetSetup, run_targets, solve_ratio
+from jaxdem.errors import InvalidParameterError
 
 
 def _reading(rho):
@@ -36,6 +37,14 @@ def test_ratio_root_from_either_side_and_resumed(root):
     if root > 10.0:  # the bracket alone, two evaluations, does not reach it
         with pytest.raises(RuntimeError, match="within 2 evaluations"):
             solve_ratio(_reading, goal, (5.0, 10.0), 1e-4, 2, {})
+
+
+@pytest.mark.parametrize("bad", [{"reach": 0.0}, {"bracket": (10.0, 5.0)}, {"bracket": (0.0, 5.0)},
+                                 {"bracket": (5.0,)}, {"tolerance": 0.0}, {"evaluations": 1},
+                                 {"bts_platens": "rough"}, {"final_disks": 0}])
+def test_bad_setup_is_named(bad):
+    with pytest.raises(InvalidParameterError, match=f"TargetSetup.{next(iter(bad))} "):
+        TargetSetup(**bad)
 
 
 def test_four_targets_on_small_specimens(tmp_path, monkeypatch):
