@@ -3,7 +3,7 @@
 Case 1, two parameters: the closed-form moduli (E2, nu2) of the triangular lattice for
 known (k_n, k_t); model: the periodic SPFC cell (4 x 4); start a factor 10 off.
 Case 2, four parameters: a scaled model with gauges and a load cell
-(``calibration.virtual_lab.gauge_test``, 8 x 8 block) made of two zones (top and bottom
+(``calibration.lab.virtual_lab.gauge_test``, 8 x 8 block) made of two zones (top and bottom
 half) with their own (k_n, k_t); exact synthetic readings; start 2.5-3.3x off. Compared in the same run: Levenberg-Marquardt and L-BFGS (jaxdem
 gradients, one adjoint per residual / per loss) against SciPy Nelder-Mead on the
 same loss in the same log parameters. Reported: model evaluations (forward runs;
@@ -27,11 +27,11 @@ import numpy as np
 import scipy.optimize
 
 import jaxdem as jd
-from calibration.fit import fit
-from calibration.parameters import Parameter, ParameterSet
-from calibration.virtual_lab import gauge_test, periodic_elastic_test
+from calibration.fitting.optimise import fit
+from calibration.fitting.parameters import Parameter, ParameterSet
+from calibration.lab.virtual_lab import gauge_test, periodic_elastic_test
 from jaxdem.geometry.lattice import triangular_periodic_cell
-from jaxdem.models.homogenize import lattice_moduli
+from jaxdem.solve.homogenize import lattice_moduli
 
 HERE = Path(__file__).parent
 sys.path.insert(0, str(HERE))

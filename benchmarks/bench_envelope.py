@@ -1,14 +1,14 @@
-"""Benchmark: the bonded disks' strength envelope, friction angle and Hoek-Brown m_i (issue 14).
+"""Benchmark: the bonded disks' strength envelope, friction angle and Hoek-Brown m_i.
 
-Biaxial tests (:func:`calibration.envelope.envelope`: the hard law, the sides pressed by
+Biaxial tests (:func:`calibration.studies.envelope.envelope`: the hard law, the sides pressed by
 sigma_3 from the first increment, glued platens) of the shipped ``--disks``-disk
 rectangles, ``--packings`` of them, at ``--confinements`` (MN/m: stress times
 thickness), for the main job's springs and bonds (per bond) as contact bonds and as
 bonds across gaps up to 1.0 mean radii (``span_gaps``). The Mohr-Coulomb fit gives the
 material's friction angle, Hoek-Brown's regression its ``m_i``: granite's are 50-60 deg
 and ~28. ``--targets-law``: instead, the law and reach of the four-target fit
-(``reports/targets/result.json``, :mod:`calibration.targets`), one row. Increments that Newton and the secant iteration fail get dynamic relaxation
-(:data:`calibration.virtual_lab.RELAX`).
+(``reports/targets/result.json``, :mod:`calibration.jobs.targets`), one row. Increments that Newton and the secant iteration fail get dynamic relaxation
+(:data:`calibration.lab.virtual_lab.RELAX`).
 
 Writes ``results/envelope.json``. Run:
 ``python benchmarks/bench_envelope.py [--disks 250] [--packings 4] [--confinements 0 2 4] [--targets-law]``.
@@ -23,10 +23,10 @@ from pathlib import Path
 
 import numpy as np
 
-from calibration.envelope import envelope
-from calibration.material import MAIN_JOB_LAW as LAW
-from calibration.material import Material
-from calibration.virtual_lab import RELAX
+from calibration.studies.envelope import envelope
+from calibration.lab.material import MAIN_JOB_LAW as LAW
+from calibration.lab.material import Material
+from calibration.lab.virtual_lab import RELAX
 
 HERE = Path(__file__).parent
 VARIANTS = {"contact bonds": None, "bonds across gaps <= 1.0": 1.0}  # name: bonded reach (mean radii), None: contacts

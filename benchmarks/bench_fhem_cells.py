@@ -1,4 +1,4 @@
-"""Benchmark: the FHEM cells on the jagged block, and the cost of a cell (issue 15).
+"""Benchmark: the FHEM cells on the jagged block, and the cost of a cell.
 
 1. **Jagged block** (``tests/jagged_block.py``: 10 rows of 6 whole hexagons, clamped and
    pulled through the vertical edges of its ends): every element (``"trefftz"``,

@@ -1,17 +1,17 @@
-"""Benchmark: Lac du Bonnet granite as an FHEM on random cells (issue 14: E, nu, UCS and BTS).
+"""Benchmark: Lac du Bonnet granite as an FHEM on random cells (E, nu, UCS and BTS).
 
 The FHEM's cells carry the lab's E and nu, so its elastic targets hold by construction;
-its strengths live in the interfaces (:mod:`calibration.fhem_lab`). On random convex
+its strengths live in the interfaces (:mod:`calibration.lab.fhem`). On random convex
 cells (``mesh="voronoi"``) with ``c / tan phi`` below ``T``, UCS/BTS rises with the
 interfaces' friction alone (``results/fhem_strength.json``, "voronoi_summary"), so
-:func:`calibration.fhem_lab.fit_fhem_friction` finds the ``tan phi`` that gives the
+:func:`calibration.jobs.fhem_fit.fit_fhem_friction` finds the ``tan phi`` that gives the
 lab's UCS/BTS as the ratio of the mean strengths over ``--meshes`` meshes, and ``T`` and
 ``c`` from its BTS. The fitted law is then run on every mesh (the spread), on meshes
 of ``--check-cells`` cells (is the specimen representative?) and in biaxial tests at
 ``--confinements`` (fractions of the lab's UCS) between sliding platens (under a
 confinement the glued corners crack and can leave a side cell without support), whose
 envelope gives the material's friction angle and Hoek-Brown ``m_i``
-(:func:`calibration.envelope.mohr_coulomb`, :func:`~calibration.envelope.hoek_brown`)
+(:func:`calibration.studies.envelope.mohr_coulomb`, :func:`~calibration.studies.envelope.hoek_brown`)
 against the rock's; a mesh whose test converges in no increment is counted, not
 averaged. ``--tan-phi`` skips the fit: T and c then come from one evaluation there.
 
@@ -31,8 +31,9 @@ from pathlib import Path
 
 import numpy as np
 
-from calibration.envelope import hoek_brown, mohr_coulomb
-from calibration.fhem_lab import mean_ratio, fhem_brazilian, fhem_strength, fhem_uniaxial, fit_fhem_friction
+from calibration.studies.envelope import hoek_brown, mohr_coulomb
+from calibration.jobs.fhem_fit import fit_fhem_friction, mean_ratio
+from calibration.lab.fhem import fhem_brazilian, fhem_strength, fhem_uniaxial
 from jaxdem.errors import InvalidParameterError
 
 HERE = Path(__file__).parent

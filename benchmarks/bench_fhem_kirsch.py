@@ -24,7 +24,7 @@ import numpy as np
 
 import jaxdem  # noqa: F401  (float64)
 from jaxdem.elements import ELEMENTS
-from jaxdem.solve.cholesky import clear_cache
+from jaxdem.linalg.cholesky import clear_cache
 from jaxdem.solve.fhem_static import solve_fhem_static
 
 HERE = Path(__file__).parent

@@ -1,17 +1,17 @@
 """Benchmark: UCS and BTS of the FHEM (paper section 2) against its interface law, the
-honeycomb's orientation and the mesh size (issue 14: can the FHEM reach granite's UCS/BTS?),
+honeycomb's orientation and the mesh size (can the FHEM reach granite's UCS/BTS?),
 and on random Voronoi cells over several meshes.
 
 The cells have the lab's E and nu (Lac du Bonnet: 69 GPa, 0.26; plane stress, Trefftz
 cells, penalty alpha = 1e3); the interfaces the FHEM rock law: tension cut-off ``T``,
-perfectly plastic Mohr-Coulomb with ``c`` and ``tan phi`` (:mod:`calibration.fhem_lab`),
+perfectly plastic Mohr-Coulomb with ``c`` and ``tan phi`` (:mod:`calibration.lab.fhem`),
 glued platens. Strengths are given in units of ``T`` (they scale exactly with
 ``(T, c)`` at a fixed ``c / T``; they are computed at ``T`` = the lab's BTS, 9 MPa, so
 that the jumps are of the lab's order). A test whose load still rises after 1 000
 tensile strains is recorded as locked (``null``).
 
 ``--voronoi SEEDS`` runs the grid on random convex cells instead (``mesh="voronoi"`` of
-:mod:`calibration.fhem_lab`, seeds ``0 .. SEEDS-1``, one mesh each, for every
+:mod:`calibration.lab.fhem`, seeds ``0 .. SEEDS-1``, one mesh each, for every
 ``--tan-phi``): a material without the honeycomb's three interface angles, so the
 orientation is left out and each value is a mean +- std over the meshes. Each Voronoi
 row holds the UCS (glued platens) and the BTS between glued and between sliding
@@ -31,7 +31,7 @@ from pathlib import Path
 
 import numpy as np
 
-from calibration.fhem_lab import fhem_brazilian, fhem_strength, fhem_uniaxial
+from calibration.lab.fhem import fhem_brazilian, fhem_strength, fhem_uniaxial
 from jaxdem.errors import InvalidParameterError
 
 HERE = Path(__file__).parent

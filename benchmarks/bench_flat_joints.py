@@ -1,4 +1,4 @@
-"""Benchmark: bonds with width (issue 14): UCS/BTS and cost against elements and radius multiplier.
+"""Benchmark: bonds with width: UCS/BTS and cost against elements and radius multiplier.
 
 For the main job's material (the shipped 1 000-disk UCS rectangles and Brazilian discs,
 eight packings each) at the main job's springs and bonds (per bond: each element of a
@@ -6,7 +6,7 @@ joint holds its share), every joint of ``m`` elements across ``2 lambda r``
 (:func:`jaxdem.geometry.flat_joints`), in the same run:
 
 - the exact strengths of the hard brittle law with Coulomb friction on closed cracks
-  (:class:`calibration.strength_study.StrengthEnsemble`): mean +- std over the packings
+  (:class:`calibration.lab.strength.StrengthEnsemble`): mean +- std over the packings
   of UCS and BTS, their ratio, and how many searches bracketed the peak and settled;
 - the cost: the ensemble's UCS + BTS with the Jacobian of their means in the five law
   parameters and ``lambda``, compile time separate, run time the median of ``--repeat``
@@ -27,10 +27,10 @@ import jax.numpy as jnp
 import numpy as np
 
 import jaxdem  # noqa: F401  (float64)
-from calibration.material import MAIN_JOB_LAW as LAW
-from calibration.material import Material
+from calibration.lab.material import MAIN_JOB_LAW as LAW
+from calibration.lab.material import Material
 from bench_strength import cold
-from calibration.strength_study import StrengthEnsemble
+from calibration.lab.strength import StrengthEnsemble
 from jaxdem.studies import error_time
 
 HERE = Path(__file__).parent

@@ -38,7 +38,7 @@ from bench_amg import tiled_random  # noqa: E402
 
 import jaxdem as jd  # noqa: E402
 from jaxdem.contact.bond import bond_params  # noqa: E402
-from jaxdem.solve import amg  # noqa: E402
+from jaxdem.linalg import amg  # noqa: E402
 from jaxdem.solve.incremental import LoadPath, run_spfc  # noqa: E402
 
 STEPS = 8

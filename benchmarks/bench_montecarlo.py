@@ -4,7 +4,7 @@ A lattice disc of ``--across`` disks (50: 2 139 disks, 6 417 DOFs) with Weibull 
 strengths, ``--steps`` bond breaks of sequentially linear analysis per realisation. In
 the same run:
 
-1. ``vmap`` chunks through :func:`jaxdem.montecarlo.run_study`, with the dense
+1. ``vmap`` chunks through :func:`jaxdem.stochastic.driver.run_study`, with the dense
    flexibility matrix shared by every realisation (the default);
 2. a Python loop over the same jitted single-realisation function;
 3. the study sharded over 2 forced host devices (a subprocess with ``XLA_FLAGS``);
@@ -34,11 +34,11 @@ import jax
 import numpy as np
 
 import jaxdem as jd
-from calibration.strength_study import (brazilian_specimen, ensemble_realisation, specimen_ensemble,
-                                        strength_realisation)
+from calibration.lab.strength import brazilian_specimen, specimen_ensemble
+from calibration.studies.strength_mc import ensemble_realisation, strength_realisation
 from jaxdem.geometry.lattice import lattice_disc
-from jaxdem.montecarlo import realisation_keys, run_study
-from jaxdem.random_fields import Weibull
+from jaxdem.stochastic.driver import realisation_keys, run_study
+from jaxdem.stochastic.fields import Weibull
 
 HERE = Path(__file__).parent
 BONDS = dict(kn=1.0, kt=0.25, tan_phi=0.5)

@@ -1,4 +1,4 @@
-"""Benchmark: what a scene leaves out is not paid for (issue 7).
+"""Benchmark: what a scene leaves out is not paid for.
 
 The same lattice (rows x columns of disks, bottom row held, top row pulled) as
 scenes of increasing content, each compiled and timed in the same run:

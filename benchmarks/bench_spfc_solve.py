@@ -33,7 +33,7 @@ import scipy.sparse.linalg as spla
 
 import jaxdem as jd
 from jaxdem.solve import solve_static
-from jaxdem.solve.cholesky import clear_cache
+from jaxdem.linalg.cholesky import clear_cache
 
 HERE = Path(__file__).parent
 

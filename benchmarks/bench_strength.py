@@ -1,15 +1,15 @@
-"""Benchmark: exact brittle strength tests (issue 13 item 5) against today's smoothed path.
+"""Benchmark: exact brittle strength tests against today's smoothed path.
 
 For UCS rectangles and Brazilian discs of the main job's material (the shipped specimens
 of ``calibration/examples/granite/packings``, seed 0 and the eight-seed ensembles), at
 the main job's springs and bonds, in the same run:
 
-- ``sla``: :class:`calibration.strength_study.StrengthEnsemble` (the saw-tooth search
+- ``sla``: :class:`calibration.lab.strength.StrengthEnsemble` (the saw-tooth search
   with Coulomb friction on closed cracks, peak and gradient from one solve): UCS + BTS
   and their Jacobian in the five law parameters, one packing and the eight-packing
   ensemble (the mean's Jacobian); compile time separate, run time the median of
   ``--repeat``;
-- ``smoothed``: today's :class:`calibration.virtual_lab.PlatenEnsemble` (incremental
+- ``smoothed``: today's :class:`calibration.lab.virtual_lab.PlatenEnsemble` (incremental
   Newton, smoothed bonds ``w = 0.05``, platen path located first, untimed), the same
   Jacobian, one packing, up to ``--reference-max`` disks;
 - ``hard``: the incremental hard law (``w = 0``, the paper's secant iteration) on a path
@@ -32,10 +32,11 @@ import jax.numpy as jnp
 import numpy as np
 
 import jaxdem  # noqa: F401  (float64)
-from calibration.material import Material
-from calibration.strength_study import StrengthEnsemble
-from calibration.virtual_lab import PlatenEnsemble, brazilian_test, uniaxial_test
-from jaxdem.solve import brittle_peak, cholesky
+from calibration.lab.material import Material
+from calibration.lab.strength import StrengthEnsemble
+from calibration.lab.virtual_lab import PlatenEnsemble, brazilian_test, uniaxial_test
+from jaxdem.solve import brittle_peak
+from jaxdem.linalg import cholesky
 from jaxdem.studies import error_time
 
 HERE = Path(__file__).parent

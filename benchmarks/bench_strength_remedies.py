@@ -1,4 +1,4 @@
-"""Benchmark: what raises UCS/BTS of the bonded disks (issue 14), on the incremental hard law.
+"""Benchmark: what raises UCS/BTS of the bonded disks, on the incremental hard law.
 
 The field's remedies for the low UCS/BTS of bonded disk models, each on the main job's
 springs and bonds (per bond; each element of a joint holds its share), on the shipped
@@ -32,7 +32,7 @@ cracks) on a platen path located per test (coarse path to 10, or 30, failure str
 then 1 % steps around the peak): the exact brittle search's holonomic crack states
 cycle in most compression tests with joints, slits or grains, so its peaks there are
 lower bounds. An increment that neither solver converges (a cascade of breaks, a slab
-sliding off a side) gets dynamic relaxation (:data:`calibration.virtual_lab.RELAX`
+sliding off a side) gets dynamic relaxation (:data:`calibration.lab.virtual_lab.RELAX`
 steps), so that a run ends where its load drops, not at its first hard increment; a
 row records its ``relax`` steps (rows without it were measured before, and stopped
 there). Every value
@@ -40,8 +40,8 @@ is a mean +- std over the packings; the seeds of slits, strength fields and grai
 the packing's index.
 
 Each row also pulls the rectangles apart between glued platens (``DTS``, the direct
-tensile strength: :func:`calibration.virtual_lab.tension_test`) and records every test's
-first-crack reading (:meth:`calibration.virtual_lab.PlatenTest.first_crack`, exact):
+tensile strength: :func:`calibration.lab.virtual_lab.tension_test`) and records every test's
+first-crack reading (:meth:`calibration.lab.virtual_lab.PlatenTest.first_crack`, exact):
 where a disc's peak lies far above its first crack, it did not split.
 
 Writes ``results/strength_remedies.{json,png}``. Run:
@@ -62,9 +62,9 @@ import jax.numpy as jnp
 import numpy as np
 
 import jaxdem as jd
-from calibration.material import MAIN_JOB_LAW as LAW
-from calibration.material import Material
-from calibration.virtual_lab import RELAX, brazilian_test, glued_platens, tension_test, uniaxial_test
+from calibration.lab.material import MAIN_JOB_LAW as LAW
+from calibration.lab.material import Material
+from calibration.lab.virtual_lab import RELAX, brazilian_test, platen_system, tension_test, uniaxial_test
 
 HERE = Path(__file__).parent
 GRANITE = 22.2  # Lac du Bonnet UCS / BTS
@@ -121,7 +121,7 @@ UNBREAKABLE = 1e6  # strength multiplier of a grain's inner bonds
 def element_strengths(specimen, bond_gap, joint, remedy, seed, kn, tensile, cohesion, platens="glued"):
     """``(N+, c, installation gap or None)`` per element of the specimen's joints under
     ``remedy`` (elements between two held disks of the ``platens`` have none)."""
-    system, _, _, joints = glued_platens(specimen, bond_gap, None, None, joint, platens)
+    system, _, _, joints = platen_system(specimen, bond_gap, None, None, joint, platens)
     topology = joints.topology
     held = ~np.asarray(system.free).reshape(system.n_bodies, 3).any(axis=1)
     breakable = ~(held[topology.i] & held[topology.j]) & topology.mask
@@ -146,7 +146,7 @@ TESTS = {"UCS": ("rectangle", uniaxial_test), "BTS": ("disc", brazilian_test), "
 def row(material, name, n, seeds, tests=tuple(TESTS), base=None, peaks=True):
     """The ``tests`` of variant ``name`` on ``n``-disk specimens of ``seeds``: per test the
     peak strengths (unless not ``peaks``) and the first-crack readings of the hard law
-    (:meth:`~calibration.virtual_lab.PlatenTest.first_crack`), added to the row ``base``
+    (:meth:`~calibration.lab.virtual_lab.PlatenTest.first_crack`), added to the row ``base``
     when given (its other tests and values kept)."""
     elements, width, remedy = VARIANTS[name]
     kn, tensile, tan_phi = LAW[0], LAW[2], remedy.get("tan_phi", LAW[4])

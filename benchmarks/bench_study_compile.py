@@ -32,9 +32,10 @@ HERE = Path(__file__).parent
 PYTHON_STUDY = """
 import json, time
 import jaxdem as jd
-from jaxdem.montecarlo import run_study
-from jaxdem.random_fields import Weibull
-from calibration.strength_study import brazilian_specimen, strength_realisation
+from jaxdem.stochastic.driver import run_study
+from jaxdem.stochastic.fields import Weibull
+from calibration.lab.strength import brazilian_specimen
+from calibration.studies.strength_mc import strength_realisation
 
 spec = brazilian_specimen(jd.geometry.lattice_disc(50), steps=64)
 rows = []

@@ -1,4 +1,4 @@
-"""Benchmark: the four-target fit's law on other specimen sizes (``calibration.targets``).
+"""Benchmark: the four-target fit's law on other specimen sizes (``calibration.jobs.targets``).
 
 Reads a law from a ``result.json`` of ``python -m calibration targets`` and reads the UCS
 (located peak, glued platens) and the BTS (the Brazilian disc's first crack, sliding
@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from calibration.targets import TargetFit, TargetSetup
+from calibration.jobs.targets import TargetFit, TargetSetup
 
 HERE = Path(__file__).parent
 

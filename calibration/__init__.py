@@ -1,17 +1,30 @@
-"""calibration: from lab data to spring parameters (issue 5, in progress).
+"""calibration: from lab data to spring and bond parameters.
 
-- :mod:`.labdata`: lab files (TOML metadata, CSV curves), validated, in SI units;
-- :mod:`.parameters`: fitted parameters and their transforms (log, bounded);
-- :mod:`.virtual_lab`: differentiable virtual lab tests built on jaxdem;
-- :mod:`.fit`: Levenberg-Marquardt, L-BFGS and Adam (optax) with checkpoints,
-  resume and a Gauss-Newton uncertainty report; :mod:`.report` writes it;
-- :mod:`.config` and ``python -m calibration fit CONFIG.toml``;
-- :func:`lattice_springs`: the closed-form springs of the regular lattice.
+Four rooms, each importing only the ones before it (``docs/architecture.md``):
+
+- :mod:`calibration.fitting`: lab files, parameters and their transforms, the
+  optimisers with checkpoints and uncertainty reports, the root finder of the strength
+  ratios, the closed-form lattice springs;
+- :mod:`calibration.lab`: the virtual lab tests, pure in the law: platen tests, periodic
+  elastic cells, brittle specimens, FHEM tests, the scaled tunnel model, and the
+  material that cuts every specimen from shipped packings;
+- :mod:`calibration.jobs`: the main job (``python -m calibration demo``), the four-target
+  fit, the FHEM strength fit, the ``fit`` configuration and the main job's report;
+- :mod:`calibration.studies`: the RVE study, the size effect, the strength envelope and
+  Monte Carlo strength studies.
+
+This face re-exports the fitting API.
 """
 
-from .fit import FitResult, fit
-from .labdata import LabDataError, LabTest, load_lab
-from .lattice import lattice_springs
-from .parameters import Parameter, ParameterSet
+from calibration.fitting import (
+    FitResult,
+    LabDataError,
+    LabTest,
+    Parameter,
+    ParameterSet,
+    fit,
+    lattice_springs,
+    load_lab,
+)
 
 __all__ = ["FitResult", "LabDataError", "LabTest", "Parameter", "ParameterSet", "fit", "lattice_springs", "load_lab"]

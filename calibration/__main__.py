@@ -4,23 +4,23 @@ histories (``history.png``) to ``DIR``; the checkpoint ``DIR/checkpoint.eqx`` le
 killed run continue with ``--resume``.
 
 ``python -m calibration demo --out DIR [--lab LAB.toml] [--small]``: the main job
-(:mod:`calibration.main_job`): SPFC springs and bonds of a granite from its lab data and
+(:mod:`calibration.jobs.main_job`): SPFC springs and bonds of a granite from its lab data and
 an FHEM scaled model; a killed run resumes each stage from its checkpoint in ``DIR``.
 
 ``python -m calibration study --out DIR [--specimen tension|brazilian] [--sizes 6,10,16,24]
 [--modulus M] [--n N] [--devices all] [--scheduler tcp://HOST:8786]``: the Monte Carlo
-size-effect study (:mod:`calibration.size_effect`), on a Dask cluster with
+size-effect study (:mod:`calibration.studies.size_effect`), on a Dask cluster with
 ``--scheduler``; a killed study resumes from ``DIR/store``.
 
-Every command keeps its compiled programs on disk (:mod:`jaxdem.compile_cache`) unless
+Every command keeps its compiled programs on disk (:mod:`jaxdem.io.compile_cache`) unless
 ``python -m calibration --no-compile-cache COMMAND ...`` is given.
 
 ``python -m calibration targets --out DIR [--lab LAB.toml] [--small]``: the four-target fit
-(:mod:`calibration.targets`): E, nu, UCS and BTS of the granite together, with bonds across
+(:mod:`calibration.jobs.targets`): E, nu, UCS and BTS of the granite together, with bonds across
 gaps and the Brazilian disc read at its first crack; a killed run resumes.
 
 ``python -m calibration rve --out DIR [--small]``: the representative-size study
-(:mod:`calibration.rve`): E, nu, UCS and BTS of the main job's material against specimen
+(:mod:`calibration.studies.rve`): E, nu, UCS and BTS of the main job's material against specimen
 size, mean +- std over its packings; a killed run resumes from ``DIR/rve_store.json``."""
 
 from __future__ import annotations
@@ -30,12 +30,24 @@ import json
 import sys
 from pathlib import Path
 
+from calibration.fitting.optimise import fit
+from calibration.fitting.report import write_report
+from calibration.jobs.config import load_config
+from calibration.jobs.main_job import SMALL, Material, run_main_job
+from calibration.jobs.targets import SMALL_TARGETS, TargetSetup, run_targets
+from calibration.lab.material import LAB
+from calibration.studies.rve import CELL_SIZES, STRENGTH_SIZES, run_rve
+from calibration.studies.size_effect import StudySetup, run_size_effect
+from jaxdem.errors import JaxdemError
+from jaxdem.io import compile_cache
+from jaxdem.stochastic.dask_backend import connect
+
 
 def main(argv=None) -> int:
     """The command line (module docstring); returns the exit status."""
     parser = argparse.ArgumentParser(prog="python -m calibration", description=__doc__.split("\n")[0])
     parser.add_argument("--no-compile-cache", action="store_true",
-                        help="do not keep compiled programs on disk (jaxdem.compile_cache)")
+                        help="do not keep compiled programs on disk (jaxdem.io.compile_cache)")
     sub = parser.add_subparsers(dest="command", required=True)
     run = sub.add_parser("fit", help="fit the parameters of a configuration to its lab data")
     run.add_argument("config", type=Path)
@@ -67,7 +79,6 @@ def main(argv=None) -> int:
     rve.add_argument("--out", type=Path, default=Path("out/rve"))
     rve.add_argument("--small", action="store_true", help="two sizes per property, two packings (as in the tests)")
     args = parser.parse_args(argv)
-    from jaxdem import compile_cache
 
     compile_cache.enable(args.no_compile_cache)
     if args.command == "rve":
@@ -79,11 +90,7 @@ def main(argv=None) -> int:
     if args.command == "study":
         return _study(args)
 
-    from jaxdem.errors import JaxdemError
 
-    from .config import load_config
-    from .fit import fit
-    from .report import write_report
 
     try:
         problem = load_config(args.config)
@@ -103,9 +110,6 @@ def main(argv=None) -> int:
 
 
 def _demo(args) -> int:
-    from jaxdem.errors import JaxdemError
-
-    from .main_job import LAB, SMALL, Material, run_main_job
 
     try:
         run_main_job(args.out, args.lab or LAB, SMALL if args.small else Material())
@@ -118,10 +122,6 @@ def _demo(args) -> int:
 
 
 def _targets(args) -> int:
-    from jaxdem.errors import JaxdemError
-
-    from .main_job import LAB
-    from .targets import SMALL_TARGETS, TargetSetup, run_targets
 
     try:
         result = run_targets(args.out, args.lab or LAB, SMALL_TARGETS if args.small else TargetSetup())
@@ -134,9 +134,6 @@ def _targets(args) -> int:
 
 
 def _rve(args) -> int:
-    from .material import Material
-    from .rve import CELL_SIZES, STRENGTH_SIZES, run_rve
-
     if args.small:
         run_rve(args.out, Material(seeds=(0, 1)), cell_sizes=(100, 300), strength_sizes=(60, 120))
     else:
@@ -147,9 +144,6 @@ def _rve(args) -> int:
 
 
 def _study(args) -> int:
-    from jaxdem.errors import JaxdemError
-
-    from .size_effect import StudySetup, run_size_effect
 
     setup = StudySetup(specimen=args.specimen, sizes=tuple(int(v) for v in args.sizes.split(",")),
                        modulus=args.modulus, n=args.n, seed=args.seed, chunk=args.chunk, steps=args.steps,
@@ -157,8 +151,6 @@ def _study(args) -> int:
     try:
         client = None
         if args.scheduler:
-            from jaxdem.study_dask import connect
-
             client = connect(args.scheduler)
         run_size_effect(setup, args.out, devices="all" if args.devices == "all" else None, client=client)
     except JaxdemError as exc:

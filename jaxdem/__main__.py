@@ -1,5 +1,5 @@
 """``python -m jaxdem``: the command line of :mod:`jaxdem.cli`."""
 
-from .cli import main
+from jaxdem.cli import main
 
 raise SystemExit(main())

@@ -19,6 +19,15 @@ import json
 from importlib import resources
 from pathlib import Path
 
+import numpy as np
+
+from jaxdem.errors import JaxdemError, SceneError
+from jaxdem.geometry import packing_statistics, random_packing, read_csv, remove_floating
+from jaxdem.io import compile_cache
+from jaxdem.report import draw_report, write_report
+from jaxdem.runner import FIGURES, draw, run_scene
+from jaxdem.scene import load_scene
+
 DEMO_SEED = 7
 DEMO_DISKS = 600
 DEMO_CONTACT_TOL = 0.05  # the bond gap of demo_scene.toml
@@ -36,16 +45,11 @@ def demo_packing():
     The demo runs on the shipped CSV, not on this: random packings are chaotic in
     round-off, so a rebuild on another CPU is another sample of the same material
     (``tests/test_geometry.py`` compares their :func:`~jaxdem.geometry.packing_statistics`)."""
-    from .geometry import random_packing, remove_floating
-
     packing = random_packing(DEMO_DISKS, fraction=0.82, aspect=1.5, dispersity=0.3, seed=DEMO_SEED)
     return remove_floating(packing.scaled(1e-3), contact_tol=DEMO_CONTACT_TOL, min_contacts=2)
 
 
 def _demo(out: Path) -> str:
-    from .geometry import packing_statistics, read_csv
-    from .runner import run_scene
-
     data = resources.files("jaxdem") / "data"
     with resources.as_file(data) as folder:
         stats = packing_statistics(read_csv(folder / "demo_packing.csv"), DEMO_CONTACT_TOL)
@@ -55,19 +59,11 @@ def _demo(out: Path) -> str:
 
 
 def _plot(folder: Path, figures, increment: int) -> str:
-    import numpy as np
-
-    from .runner import draw
-    from .scene import load_scene
 
     if (folder / "report.json").exists():
-        from .report import draw_report
-
         made = draw_report(json.loads((folder / "report.json").read_text()), folder)
     else:
         if not (folder / "run.json").exists():
-            from .errors import SceneError
-
             raise SceneError(f"{folder} holds neither run.json (jaxdem run) nor report.json (jaxdem report)")
         run = json.loads((folder / "run.json").read_text())
         with np.load(folder / "results.npz") as data:
@@ -77,13 +73,11 @@ def _plot(folder: Path, figures, increment: int) -> str:
 
 
 def main(argv=None) -> int:
-    from .runner import FIGURES
-
     parser = argparse.ArgumentParser(prog="jaxdem", description="Differentiable static DEM in JAX: the static "
                                      "particle flow code (SPFC) and the free hexagon element method (FHEM).",
                                      epilog=SCENE_HELP, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--no-compile-cache", action="store_true",
-                        help="do not keep compiled programs on disk (jaxdem.compile_cache)")
+                        help="do not keep compiled programs on disk (jaxdem.io.compile_cache)")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for name, text in (("run", "run a scene file (either model; linear solve or incremental run with laws)"),
                        ("solve", "the same as run")):
@@ -112,21 +106,15 @@ def main(argv=None) -> int:
     p_demo = sub.add_parser("demo", help="run the shipped example (random packing between platens)")
     p_demo.add_argument("--out", type=Path, default=Path("out/demo"), help="output folder (default out/demo)")
     args = parser.parse_args(argv)
-    from . import compile_cache
-    from .errors import JaxdemError
 
     compile_cache.enable(args.no_compile_cache)
 
     try:
         if args.command in ("run", "solve"):
-            from .runner import run_scene
-
             print(run_scene(args.scene, args.out, args.method, progress=not args.no_progress))
         elif args.command == "plot":
             print(_plot(args.folder, args.figures, args.increment - 1 if args.increment > 0 else args.increment))
         elif args.command == "report":
-            from .report import write_report
-
             print(write_report(args.out, full=args.full))
         else:
             print(_demo(args.out))

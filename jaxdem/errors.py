@@ -2,8 +2,12 @@
 
 Every check that rejects user input raises a subclass of :class:`JaxdemError`
 (itself a ``ValueError``) whose message names the offending bodies, contacts or
-parameters, so that a bad scene never turns into a silent NaN.
+parameters, so that a bad scene never turns into a silent NaN. Checks skip traced values
+(:func:`is_traced`): inside ``jit``, ``grad`` or ``vmap`` no concrete check can run, and
+the caller checks concrete input at the edge.
 """
+
+import jax
 
 
 class JaxdemError(ValueError):
@@ -40,3 +44,8 @@ class SingularAssemblyError(JaxdemError):
 
 class SceneError(JaxdemError):
     """A scene file is malformed: unknown keys, missing parts, wrong types."""
+
+
+def is_traced(*values) -> bool:
+    """Whether any value is a JAX tracer (inside jit/grad/vmap, where no check can run)."""
+    return any(isinstance(v, jax.core.Tracer) for v in values)

@@ -17,8 +17,15 @@ import json
 import os
 import platform
 import time
+from collections import Counter
 from datetime import datetime, timezone
 from pathlib import Path
+
+import jax
+
+from jaxdem.io.plotting import pareto, pareto_front
+from jaxdem.studies.error_time import SIZES, STUDIES
+from jaxdem.studies.stability import stability_matrix
 
 
 def _table(header, rows) -> str:
@@ -33,8 +40,6 @@ def _g(x, digits=3) -> str:
 
 def draw_report(report: dict, out: Path) -> list[Path]:
     """The Pareto plot of every study in ``report`` (as written to ``report.json``)."""
-    from .plotting import pareto
-
     return [pareto(study["rows"], Path(out) / f"pareto_{name}.png", title=study["title"])
             for name, study in report["error_time"].items()]
 
@@ -42,10 +47,6 @@ def draw_report(report: dict, out: Path) -> list[Path]:
 def write_report(out, full: bool = False, progress: bool = True) -> str:
     """Run every study, write ``report.md``, ``report.json`` and the plots into ``out``;
     returns a short summary."""
-    import jax
-
-    from .studies.error_time import SIZES, STUDIES
-    from .studies.stability import stability_matrix
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -73,9 +74,6 @@ def write_report(out, full: bool = False, progress: bool = True) -> str:
 
 
 def _markdown(report, cells) -> str:
-    from collections import Counter
-
-    from .plotting import pareto_front
 
     m = report["machine"]
     counts = Counter(c.outcome for c in cells)

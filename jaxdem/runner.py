@@ -12,7 +12,7 @@ Outputs in ``out``:
   state); FHEM: ``nodes.csv``, ``cells.csv``;
 - ParaView: ``state.vtu`` (final state), and for incremental runs
   ``series/state.pvd`` with one ``.vtu`` per increment;
-- figures (:mod:`jaxdem.plotting`, redrawn by ``jaxdem plot``): see :func:`draw`.
+- figures (:mod:`jaxdem.io.plotting`, redrawn by ``jaxdem plot``): see :func:`draw`.
 
 The load-displacement curve of an incremental run: under displacement control,
 with ``d`` the final prescribed motion and ``m = max |d_i|``, the displacement is
@@ -26,9 +26,19 @@ from __future__ import annotations
 import hashlib
 import json
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
+
+from jaxdem.contact.bond import ContactState
+from jaxdem.io import plotting
+from jaxdem.io.output import summary_rows, write_fhem_results, write_results
+from jaxdem.io.plotting import disk_stress
+from jaxdem.io.vtk import fhem_grid, spfc_grid, write_series
+from jaxdem.scene import load_scene
+from jaxdem.solve.chunked import FIELDS, run_in_chunks
+from jaxdem.solve.fhem_static import cell_stress
 
 FIGURES = ("force_chains", "cracks", "displacement", "stress", "load_displacement")
 
@@ -54,17 +64,12 @@ def _fingerprint(path: Path) -> str:
 
 def _stress(scene, U, force):
     """Per FHEM cell (``cell_stress``) or per SPFC disk (Love-Weber), for one state."""
-    from .plotting import disk_stress
-    from .solve.fhem_static import cell_stress
-
     if scene.model == "fhem":
         return np.asarray(cell_stress(scene.system, scene.params, U))
     return disk_stress(scene.topology, force)
 
 
 def _grid(scene, U, force, intact=None):
-    from .vtk import fhem_grid, spfc_grid
-
     if scene.model == "fhem":
         return fhem_grid(scene.mesh, U, _stress(scene, U, force), cell_data=_cell_damage(scene, intact))
     return spfc_grid(scene.topology, U, force, intact, scene.joints)
@@ -89,8 +94,6 @@ def draw(scene, results: dict, out: Path, which=FIGURES, increment: int = -1) ->
     last) into ``out``: ``force_chains`` (SPFC), ``cracks`` and ``load_displacement``
     (incremental runs), ``displacement``, ``stress`` (``s_yy``). Figures a run does not
     have are skipped; returns the paths written."""
-    from . import plotting
-
     incremental = results["U"].ndim == 3
     U, F = (results[k][increment] if incremental else results[k] for k in ("U", "force"))
     made = []
@@ -112,9 +115,6 @@ def draw(scene, results: dict, out: Path, which=FIGURES, increment: int = -1) ->
 def run_scene(scene_path, out, method: str | None = None, progress: bool = True) -> str:
     """Run the scene file ``scene_path`` and write its outputs into ``out`` (module
     docstring); returns the printed summary."""
-    from dataclasses import replace
-
-    from .scene import load_scene
 
     scene_path, out = Path(scene_path), Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -149,9 +149,6 @@ def _linear(scene) -> dict:
 
 
 def _incremental(scene, out: Path, scene_path: Path, progress: bool):
-    from .contact.bond import ContactState
-    from .solve.chunked import FIELDS, run_in_chunks
-
     scene.check()
     result, resumed = run_in_chunks(scene.run, scene.path(), scene.increments.chunk,
                                     ContactState.fresh(int(np.shape(scene.law.kn)[0])),
@@ -163,9 +160,6 @@ def _incremental(scene, out: Path, scene_path: Path, progress: bool):
 
 
 def _write(scene, results: dict, out: Path) -> list[str]:
-    from .output import write_fhem_results, write_results
-    from .vtk import write_series
-
     np.savez(out / "results.npz", **results)
     incremental = results["U"].ndim == 3
     final = {k: results[k][-1] if incremental else results[k] for k in ("U", "force", "reaction")}
@@ -193,8 +187,6 @@ def _write(scene, results: dict, out: Path) -> list[str]:
 
 
 def _summary(scene, results: dict, timings: dict, resumed: int) -> str:
-    from .output import summary_rows
-
     rows = summary_rows(scene, results)
     if resumed:
         rows.append(("increments taken from the checkpoint", f"{resumed}"))

@@ -11,10 +11,10 @@ shared by the tests and the error-vs-time benchmark.
 from __future__ import annotations
 
 import numpy as np
+from cantilever import NU, E, clamped_and_pulled
 from p2_elasticity import p2_elasticity
 from skfem import LinearForm, MeshTri, asm, condense, solve
 
-from cantilever import E, NU, clamped_and_pulled
 from jaxdem.geometry.honeycomb import honeycomb_block
 
 PER_ROW, ROWS, TRACTION = 6, 10, 1e-3

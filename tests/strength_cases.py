@@ -7,8 +7,8 @@ import jax.numpy as jnp
 import numpy as np
 
 import jaxdem as jd
-from jaxdem.random_fields import sample
 from jaxdem.solve.sequential import sequentially_linear
+from jaxdem.stochastic.fields import sample
 
 
 def chain(n_links: int):
@@ -25,7 +25,7 @@ def chain(n_links: int):
         strength = sample(key, distribution, system.n_contacts)
         result = sequentially_linear(system, 1.0, 0.5, strength, 1e3 * strength, 0.0,
                                      reading=lambda sol: sol.reaction[-1, 0], steps=1, prescribed=pull)
-        return result.first_crack
+        return result.first_break_load
 
     return realise
 

@@ -7,6 +7,7 @@ assemblies either converge or come back as NaN / SingularAssemblyError, never as
 quiet wrong answer.
 """
 
+import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -16,8 +17,9 @@ from helpers import central_difference, compression, lattice_with_platens, rando
 
 import jaxdem as jd
 from jaxdem.errors import InvalidParameterError, SingularAssemblyError
+from jaxdem.linalg import amg, linear
 from jaxdem.models.fhem import fhem_params
-from jaxdem.solve import amg, linear, solve, solve_static
+from jaxdem.solve import attach_amg, solve, solve_static
 from jaxdem.solve.fhem_static import solve_fhem, solve_fhem_static
 
 solve_jit = jax.jit(solve_static, static_argnames="method")
@@ -36,7 +38,7 @@ def test_amg_equals_cholmod_on_a_random_packing(rotations, method):
     params = compression(system, kn=1e9, kt=3e8)
     ref = solve_jit(system, params, method="cholesky")
     if method == "amg_jax":
-        system = amg.attach_amg(system, params)
+        system = attach_amg(system, params)
     sol = solve_jit(system, params, method=method)
     # tol 1e-10 on the relative residual; measured 2e-10 (amg) and 3e-10 (amg_jax) on the displacements
     assert relative_error(sol.displacement, ref.displacement) < 3e-9
@@ -52,7 +54,7 @@ def test_amg_serves_symmetric_fhem_cells():
     # residual 1e-16); the displacements differ by 7e-8 (amg) from CHOLMOD's
     assert float(sol.residual) < 1e-14
     assert relative_error(sol.displacement, ref.displacement) < 1e-6
-    attached = amg.attach_amg(system, params)
+    attached = attach_amg(system, params)
     sol = jax.jit(solve_fhem_static, static_argnums=2)(attached, params, "amg_jax")
     assert float(sol.residual) < 1e-14
     assert relative_error(sol.displacement, ref.displacement) < 1e-6
@@ -63,7 +65,7 @@ def test_gradient_matches_central_differences_and_the_cholmod_adjoint(method):
     _, _, system = lattice_with_platens(6, 5)
     params = compression(system, kn=2.0, kt=0.7)
     if method == "amg_jax":
-        system = amg.attach_amg(system, params)
+        system = attach_amg(system, params)
     w = jnp.linspace(-1.0, 1.0, system.n_dof).reshape(system.n_bodies, system.dpb)
 
     def gauge(theta, m=method):
@@ -166,12 +168,19 @@ def test_penalty_fhem_at_the_largest_penalty_is_exact_or_refused():
     assert relative_error(sol.displacement, ref.displacement) < 1e-6  # measured 2e-9
 
 
-def test_auto_picks_amg_above_its_size(monkeypatch):
+def test_auto_picks_the_cheaper_solver_by_the_cost_model(monkeypatch):
     _, _, system = lattice_with_platens(6, 5)
-    assert linear.default_method(True, system.pattern) == "cholesky"
-    monkeypatch.setattr(linear, "AMG_MIN_DOF", 10)
-    assert linear.default_method(True, system.pattern) == "amg"
-    assert linear.default_method(False, system.pattern) == "direct"
+    pattern = system.pattern
+    cost = linear.predicted_seconds(pattern)
+    assert cost["cholesky"] < cost["amg"] and linear.default_method(True, pattern) == "cholesky"
+    for family in linear.COST_MODEL.values():  # the crossover of every family lies between 1e3 and 1e6 DOF
+        (ac, pc), (aa, pa) = family["cholesky"], family["amg"]
+        assert 1e3 < (aa / ac) ** (1.0 / (pc - pa)) < 1e6
+    cheap = {k: dict(v, amg=(1e-12, 1.0)) for k, v in linear.COST_MODEL.items()}
+    monkeypatch.setattr(linear, "COST_MODEL", cheap)
+    assert linear.default_method(True, pattern) == "amg"
+    assert linear.default_method(False, pattern) == "direct"
+    assert linear.default_method(True, eqx.tree_at(lambda p: p.near_null, pattern, None)) == "cholesky"
 
 
 def test_amg_jax_without_a_hierarchy_is_refused():

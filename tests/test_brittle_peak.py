@@ -13,12 +13,12 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
+from helpers import central_difference
 
 import jaxdem  # noqa: F401  (float64)
-from calibration.material import Material
-from calibration.strength_study import StrengthEnsemble, brazilian_specimen, uniaxial_specimen
-from calibration.virtual_lab import brazilian_test, uniaxial_test
-from helpers import central_difference
+from calibration.lab.material import Material
+from calibration.lab.strength import StrengthEnsemble, brazilian_specimen, uniaxial_specimen
+from calibration.lab.virtual_lab import brazilian_test, uniaxial_test
 from jaxdem.errors import InvalidParameterError
 from jaxdem.solve import brittle_peak as bp
 
@@ -113,9 +113,9 @@ def test_peak_equals_the_incremental_hard_law(kind, law, seed, monkeypatch):
     against the search (holonomic friction). Measured on seeds 0-3 (README): -0.01 % to
     -0.40 % (the path's resolution), one case +1.8 %; a coarse path that loses
     equilibrium early reads lower (-19 % on one, -0.06 % at 0.1 % increments)."""
-    import calibration.virtual_lab as lab
+    import calibration.lab.virtual_lab as lab
 
-    monkeypatch.setattr(lab, "PAST_PEAK", bp.PAST_PEAK)
+    monkeypatch.setattr(lab, "PAST_PEAK", bp.CASCADE_DROP)
     s, b = _specimen(kind, seed)
     make = uniaxial_test if kind == "rectangle" else brazilian_test
     test = make(s, width=0.0, bond_gap=MATERIAL.bond_gap, resolution=0.005, window=(0.5, 2.0)).locate(*law[:5])

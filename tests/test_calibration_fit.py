@@ -6,12 +6,12 @@ import numpy as np
 import pytest
 
 import jaxdem as jd
-from calibration.fit import fit
-from calibration.labdata import LabDataError, load_lab
-from calibration.parameters import Parameter, ParameterSet
-from calibration.virtual_lab import periodic_elastic_test
+from calibration.fitting.labdata import LabDataError, load_lab
+from calibration.fitting.optimise import fit
+from calibration.fitting.parameters import Parameter, ParameterSet
+from calibration.lab.virtual_lab import periodic_elastic_test
 from jaxdem.geometry.lattice import triangular_periodic_cell
-from jaxdem.models.homogenize import lattice_moduli
+from jaxdem.solve.homogenize import lattice_moduli
 
 KN, KT = 2.0e9, 0.6e9
 
@@ -33,7 +33,7 @@ def _start():
 
 @pytest.mark.parametrize("method, steps", [("levenberg_marquardt", 30), ("lbfgs", 60)])
 def test_lattice_fit_recovers_the_closed_form_springs(elastic_test, method, steps):
-    E2, nu2 = lattice_moduli(KN, KT)  # the closed form of DESIGN.md, not the simulator
+    E2, nu2 = lattice_moduli(KN, KT)  # the closed form of docs/design.md, not the simulator
     result = fit(_residuals(elastic_test, E2, nu2), _start(), method=method, max_steps=steps, progress=False)
     assert result.reached and result.converged
     # measured: LM 10 steps / 22 model evaluations, error 2e-11; L-BFGS 20 steps / 48 evaluations, 8e-10

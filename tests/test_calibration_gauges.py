@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from calibration import Parameter, ParameterSet, fit
-from calibration.virtual_lab import gauge_test
+from calibration.lab.virtual_lab import gauge_test
 
 KN, KT = 1.0, 0.3
 

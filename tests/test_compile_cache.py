@@ -4,7 +4,7 @@
 import jax
 import pytest
 
-from jaxdem import compile_cache
+from jaxdem.io import compile_cache
 
 
 @pytest.fixture(autouse=True)

@@ -6,7 +6,11 @@ from helpers import lattice_with_platens
 
 import jaxdem as jd
 from jaxdem.errors import (
-    FloatingBodyError, InvalidParameterError, OverlapError, RigidBodyModeError, SingularAssemblyError,
+    FloatingBodyError,
+    InvalidParameterError,
+    OverlapError,
+    RigidBodyModeError,
+    SingularAssemblyError,
 )
 from jaxdem.solve import solve
 

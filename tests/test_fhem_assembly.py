@@ -117,7 +117,7 @@ def test_bad_fhem_parameters(E, nu, alpha):
 
 
 def test_cantilever_against_a_fine_fem_continuum():
-    from cantilever import E, HEIGHT, LENGTH, NU, TRACTION, cantilever_tip, fhem_cantilever
+    from cantilever import HEIGHT, LENGTH, NU, TRACTION, E, cantilever_tip, fhem_cantilever
 
     reference = cantilever_tip(LENGTH, HEIGHT, E, NU, TRACTION)  # P2, 37 570 DOF; converged to 1e-4
 
@@ -154,7 +154,7 @@ def test_mechanisms_between_cells_fail_the_checked_solve():
 
 
 def test_cell_stress_of_the_tension_block_and_the_deformed_mesh_plot(tmp_path):
-    from jaxdem.plotting import fhem_deformed
+    from jaxdem.io.plotting import fhem_deformed
 
     mesh, system, side, params = _tension_block("vem", stress=2e-3)
     sol = solve_fhem_jit(system, params)
@@ -168,7 +168,7 @@ def test_cell_stress_of_the_tension_block_and_the_deformed_mesh_plot(tmp_path):
 
 
 def test_refining_the_paper_cell_edges_helps_bending_only_slowly():
-    from cantilever import E, HEIGHT, LENGTH, NU, TRACTION, cantilever_tip, fhem_cantilever
+    from cantilever import HEIGHT, LENGTH, NU, TRACTION, E, cantilever_tip, fhem_cantilever
 
     reference = cantilever_tip(LENGTH, HEIGHT, E, NU, TRACTION, refine=3)
     errors = []

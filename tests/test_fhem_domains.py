@@ -6,10 +6,9 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from jaxdem.elements import ELEMENTS, hexagon_boundary, polygon_boundary
+from jaxdem.elements import ELEMENTS, hexagon_boundary, polygon_boundary, polygon_centroid
 from jaxdem.elements.bem_interior import interior_displacement, interior_stress
 from jaxdem.elements.segment_integrals import domain_moments
-from jaxdem.elements import polygon_centroid
 from jaxdem.errors import FloatingBodyError, InvalidGeometryError, InvalidParameterError, RigidBodyModeError
 from jaxdem.geometry.honeycomb import honeycomb_mesh, honeycomb_rectangle
 from jaxdem.models.fhem import fhem_params, fhem_system, traction_loads
@@ -66,7 +65,7 @@ def test_kirsch_plate_against_the_continuum_under_refinement():
 
 
 def test_trefftz_cells_beat_the_former_vem_on_kirsch_and_the_gravity_column():
-    """Issue 15: per row count, the hybrid-Trefftz cell is at least as accurate as the VEM
+    """Per row count, the hybrid-Trefftz cell is at least as accurate as the VEM
     at its former default stabilisation (``tau = 1/4`` on today's scale)."""
     from kirsch import S, fhem_kirsch, kirsch_fem
 

@@ -1,4 +1,4 @@
-"""FHEM virtual UCS and Brazilian tests (calibration.fhem_lab) on small honeycombs.
+"""FHEM virtual UCS and Brazilian tests (calibration.lab.fhem) on small honeycombs.
 
 Physics: the secant modulus of the glued rectangle (to 70 % of its peak strain) is the
 cells' E (plus the penalty's compliance); peaks scale exactly with the interface strengths at a fixed c / T; the
@@ -9,7 +9,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from calibration.fhem_lab import fhem_brazilian, fhem_strength, fhem_uniaxial, fit_fhem_strengths
+from calibration.jobs.fhem_fit import fit_fhem_strengths
+from calibration.lab.fhem import fhem_brazilian, fhem_strength, fhem_uniaxial
 from jaxdem.errors import InvalidParameterError
 
 E, NU, TAN_PHI = 69e9, 0.26, 1.0

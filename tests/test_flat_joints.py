@@ -16,11 +16,11 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
+from helpers import central_difference
 
 import jaxdem as jd
-from calibration.material import Material
-from calibration.strength_study import StrengthEnsemble, _between_platens
-from helpers import central_difference
+from calibration.lab.material import Material
+from calibration.lab.strength import StrengthEnsemble, _between_platens
 from jaxdem.contact.bond import RESIDUAL
 from jaxdem.solve import brittle_peak as bp
 from jaxdem.solve.static import solve_static
@@ -118,7 +118,7 @@ def test_partial_cracking_under_opening_and_bending_follows_the_hand_calculation
     ``k_n / 4``), and the normal force then is ``travel k_n / 4 (sum of intact d_k +
     residual * broken d_k)``; the fourth, closed, never reaches a limit. The joint's peak is
     its first crack, and the search stops at the second, whose load is 37.5 % below it
-    (:data:`~jaxdem.solve.brittle_peak.PAST_PEAK`)."""
+    (:data:`~jaxdem.solve.brittle_peak.CASCADE_DROP`)."""
     width = 0.7
     R = width * 0.8
     s = np.array([-0.75, -0.25, 0.25, 0.75])
@@ -195,10 +195,10 @@ def test_incremental_hard_law_on_joints_reaches_the_exact_peak(kind, monkeypatch
     paper's secant iteration) on joints of 2 elements (lambda = 0.8), on a path resolved to
     0.5 % of the peak strain, against the exact search. Measured: -0.07 % (rectangle),
     -0.23 % (disc), the path's resolution."""
-    import calibration.virtual_lab as lab
-    from calibration.virtual_lab import brazilian_test, uniaxial_test
+    import calibration.lab.virtual_lab as lab
+    from calibration.lab.virtual_lab import brazilian_test, uniaxial_test
 
-    monkeypatch.setattr(lab, "PAST_PEAK", bp.PAST_PEAK)
+    monkeypatch.setattr(lab, "PAST_PEAK", bp.CASCADE_DROP)
     (s,), _ = MATERIAL.strength_specimens(kind, 60, (0,))
     law = (KN, KT, TENSILE, COHESION, TAN_PHI)
     make = uniaxial_test if kind == "rectangle" else brazilian_test
@@ -302,7 +302,7 @@ def test_envelope_fits_recover_their_criteria_and_name_bad_input():
     """Peaks made by a Mohr-Coulomb line (phi = 50 degrees, c = 30 MPa) and by Hoek-Brown
     (m_i = 28, sigma_c = 200 MPa) give back their parameters to round-off; one confinement,
     a slope below 1 or NaN are named errors."""
-    from calibration.envelope import hoek_brown, mohr_coulomb
+    from calibration.studies.envelope import hoek_brown, mohr_coulomb
 
     s3 = np.array([0.0, 5e6, 1e7, 2e7])
     phi, c = np.radians(50.0), 3e7
@@ -319,8 +319,8 @@ def test_biaxial_envelope_of_the_material_rises_with_confinement():
     """Biaxial tests of the hard law on a 60-disk rectangle at 0, 4 and 8 MN/m: the peak
     rises with the confinement, and the material's friction angle and m_i come out
     (measured 20.8 degrees and 2.4 for contact bonds: far below granite's ~50 degrees and
-    m_i ~ 28, the bond model's limit of issue 14)."""
-    from calibration.envelope import envelope
+    m_i ~ 28, the bond model's limit)."""
+    from calibration.studies.envelope import envelope
 
     specimens, _ = MATERIAL.strength_specimens("rectangle", 60, seeds=(0,))
     found = envelope(specimens, [0.0, 4e6, 8e6], (KN, KT, 1.9862e5, 4.5384e5, TAN_PHI), MATERIAL.bond_gap)

@@ -3,8 +3,7 @@ models, hard laws (the paper's secant iteration), small sizes."""
 
 import numpy as np
 import pytest
-from fracture_cases import (first_broken, fhem_brazilian, fhem_notched_beam, spfc_brazilian,
-                            spfc_notched_beam)
+from fracture_cases import fhem_brazilian, fhem_notched_beam, first_broken, spfc_brazilian, spfc_notched_beam
 
 from jaxdem.solve.incremental import run_fhem, run_spfc
 

@@ -8,7 +8,14 @@ import pytest
 import jaxdem as jd
 from jaxdem.errors import EmptyPackingError, InvalidGeometryError, OverlapError
 from jaxdem.geometry import (
-    detect_contacts, packing_statistics, random_packing, read_csv, read_yade, remove_floating, triangular_periodic_cell, write_csv,
+    detect_contacts,
+    packing_statistics,
+    random_packing,
+    read_csv,
+    read_yade,
+    remove_floating,
+    triangular_periodic_cell,
+    write_csv,
 )
 
 

@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 import jaxdem as jd
-from calibration.material import Material
+from calibration.lab.material import Material
 from jaxdem.contact import bond_params, gap_eigenforces
 from jaxdem.errors import InvalidParameterError
 from jaxdem.solve.incremental import LoadPath, run_spfc
@@ -78,7 +78,7 @@ def test_a_slit_joint_carries_compression_and_friction_but_no_tension():
 
 def test_a_gapped_joint_closes_its_gap_before_it_carries_compression():
     """The same joint with an installation gap ``g`` (:func:`jaxdem.contact.gap_eigenforces`,
-    as ``calibration.virtual_lab.squeeze`` applies them): closed by ``g / 2`` it carries
+    as ``calibration.lab.virtual_lab.squeeze`` applies them): closed by ``g / 2`` it carries
     nothing but the residual, closed by ``3 g`` it carries ``k_n (3 g - g)``, and sheared
     there by ten times the stick limit, ``tan(phi)`` times that. A negative gap is refused."""
     gap = 1e-6
@@ -119,14 +119,14 @@ def test_a_bond_across_a_gap_carries_compression_after_breaking_only_once_closed
 def test_platen_tests_pass_each_bond_its_gap():
     """``span_gaps``: a platen test bonding neighbours within 1 mean radius gives every
     element its surface gap, and no gap without the option."""
-    from calibration.virtual_lab import glued_platens, uniaxial_test
+    from calibration.lab.virtual_lab import platen_system, uniaxial_test
 
     (rect,), _ = MATERIAL.strength_specimens("rectangle", 60, (0,))
     plain = uniaxial_test(rect, bond_gap=1.0, joint=(2, 1.0))
     spanned = uniaxial_test(rect, bond_gap=1.0, joint=(2, 1.0), span_gaps=True)
-    elements = glued_platens(rect, 1.0, joint=(2, 1.0))[3].topology
-    assert plain.parts[4] is None
-    np.testing.assert_array_equal(np.asarray(spanned.parts[4]), np.maximum(elements.gap, 0.0))
+    elements = platen_system(rect, 1.0, joint=(2, 1.0))[3].topology
+    assert plain.setup.spans is None
+    np.testing.assert_array_equal(np.asarray(spanned.setup.spans), np.maximum(elements.gap, 0.0))
     assert (elements.gap > 0.5 * rect.packing.r.mean()).any()  # neighbours that do not touch are bonded
 
 

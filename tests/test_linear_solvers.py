@@ -79,7 +79,7 @@ SIDE_BY_SIDE = """
 import jax, jax.numpy as jnp, numpy as np
 jax.config.update("jax_enable_x64", True)
 import jaxdem as jd
-from calibration.material import Material
+from calibration.lab.material import Material
 cells = [Material().periodic_cell(seed)[0] for seed in range(8)]
 def mean(x):
     return jnp.mean(jnp.stack([jnp.stack(jd.periodic_moduli(c, x[0], x[1])[:2]) for c in cells]), axis=0)

@@ -13,8 +13,8 @@ import numpy as np
 import pytest
 
 from calibration.__main__ import main
-from calibration.main_job import LAB, SMALL, run_main_job
-from calibration.material import MAIN_JOB_LAW
+from calibration.jobs.main_job import SMALL, run_main_job
+from calibration.lab.material import LAB, MAIN_JOB_LAW
 
 
 @pytest.fixture(scope="module")
@@ -72,7 +72,7 @@ def test_demo_command_names_bad_lab_data(tmp_path):
 
 
 def test_the_benchmarks_law_is_the_shipped_main_jobs_result():
-    """The benchmarks' springs and bonds (:data:`calibration.material.MAIN_JOB_LAW`) are
+    """The benchmarks' springs and bonds (:data:`calibration.lab.material.MAIN_JOB_LAW`) are
     the shipped report's, to the five digits they are written with."""
     saved = json.loads((Path(__file__).parents[1] / "reports" / "main_job" / "result.json").read_text())
     fitted = {**saved["elastic"]["values"], **saved["strength"]["values"]}

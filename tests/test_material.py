@@ -5,13 +5,14 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
+from helpers import central_difference
 
 import jaxdem as jd
-from calibration.main_job import SMALL
-from calibration.material import PACKINGS, Material, mean_and_spread, specimen, specimen_file, specimen_statistics
-from calibration.scaled_model import Tunnel, tunnel_twin
-from calibration.virtual_lab import PlatenEnsemble, brazilian_test, glued_platens, uniaxial_test
-from helpers import central_difference
+from calibration.jobs.main_job import SMALL
+from calibration.lab.material import PACKINGS, Material, specimen, specimen_file, specimen_statistics
+from calibration.lab.scaled_model import Tunnel, tunnel_twin
+from calibration.lab.virtual_lab import PlatenEnsemble, brazilian_test, platen_system, uniaxial_test
+from jaxdem.stochastic.statistics import mean_and_spread
 
 FULL = Material()
 TUNNEL = Tunnel(width=0.3, radius=0.05, squeeze=1e-4, steps=4)
@@ -129,7 +130,7 @@ def test_platens_grip_the_disks_at_the_cut_lines():
     np.testing.assert_array_equal(bottom, np.flatnonzero(y - r < cut.box[1] + r.mean()))
     for face in (bottom, top):
         assert 0.6 <= face.size / (cut.width / (2.0 * r.mean())) <= 1.6
-    system, faces, height, _ = glued_platens(cut, FULL.bond_gap)
+    system, faces, height, _ = platen_system(cut, FULL.bond_gap)
     assert height == cut.height and not np.asarray(system.free).reshape(-1, 3)[faces[1]].any()
 
 
@@ -179,8 +180,8 @@ def test_the_rve_study_runs_and_resumes(tmp_path):
     """``python -m calibration rve --small`` on one size per property: E, nu, UCS and BTS
     over two packings, the strengths those of the exact brittle search of the specimens;
     a second run reads its store only."""
-    from calibration.rve import run_rve
-    from calibration.strength_study import StrengthEnsemble
+    from calibration.lab.strength import StrengthEnsemble
+    from calibration.studies.rve import run_rve
 
     material = Material(seeds=(0, 1))
     study = run_rve(tmp_path, material, cell_sizes=(100,), strength_sizes=(60,), progress=False)

@@ -1,5 +1,5 @@
 """Monte Carlo strength studies: random fields, the driver (chunks, store, sharding) and the
-exact strength statistics it must reproduce (issue 6)."""
+exact strength statistics it must reproduce."""
 
 import json
 import os
@@ -13,18 +13,18 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
-
-import jaxdem as jd
-from calibration.strength_study import brazilian_specimen, strength_realisation, tension_strip
-from jaxdem.errors import InvalidParameterError
-from jaxdem.geometry.lattice import lattice_disc
-from jaxdem.montecarlo import StudyStoreError, realisation_keys, run_study, study_mean
-from jaxdem.random_fields import CorrelatedNormal, LogNormal, Weibull, sample
-from jaxdem.solve.sequential import sequentially_linear
-from jaxdem.strength_statistics import (daniels_bundle, size_effect_fit, summary, weakest_link,
-                                        weibull_fit)
 from helpers import shipped_packing
 from strength_cases import bundle, chain
+
+import jaxdem as jd
+from calibration.lab.strength import brazilian_specimen, tension_strip
+from calibration.studies.strength_mc import strength_realisation
+from jaxdem.errors import InvalidParameterError
+from jaxdem.geometry.lattice import lattice_disc
+from jaxdem.solve.sequential import sequentially_linear
+from jaxdem.stochastic.driver import StudyStoreError, realisation_keys, run_study, study_mean
+from jaxdem.stochastic.fields import CorrelatedNormal, LogNormal, Weibull, sample
+from jaxdem.stochastic.statistics import daniels_bundle, size_effect_fit, summary, weakest_link, weibull_fit
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -283,7 +283,7 @@ def test_parts_sharing_a_store_compute_disjoint_chunks(tmp_path):
 KILLED = textwrap.dedent("""
     import sys, jax, jax.numpy as jnp
     import jaxdem
-    from jaxdem.montecarlo import run_study
+    from jaxdem.stochastic.driver import run_study
     def realise(key):  # about 0.3 s per chunk of 4
         x = jax.random.normal(key, (300, 300))
         return {"s": jax.lax.fori_loop(0, 60, lambda i, y: jnp.tanh(y @ x / 300.0), x).sum()}
@@ -318,9 +318,10 @@ SHARDED = textwrap.dedent("""
     import json, sys
     import jax, numpy as np
     sys.path.insert(0, "tests")
-    from calibration.strength_study import strength_realisation, tension_strip
-    from jaxdem.montecarlo import run_study
-    from jaxdem.random_fields import Weibull
+    from calibration.lab.strength import tension_strip
+    from calibration.studies.strength_mc import strength_realisation
+    from jaxdem.stochastic.driver import run_study
+    from jaxdem.stochastic.fields import Weibull
     assert len(jax.devices()) == 4
     spec = tension_strip(6, 6, steps=12)
     out = {}
@@ -352,7 +353,8 @@ def test_random_packing_ensemble_runs_in_one_compiled_study():
     one shape: every padded specimen has the same sparse pattern size, and realisation 3
     of the ensemble study equals the unpadded specimen of packing 3 under the same key
     (1e-12). A correlated field is factorised per realisation at its packing's points."""
-    from calibration.strength_study import ensemble_realisation, specimen_ensemble
+    from calibration.lab.strength import specimen_ensemble
+    from calibration.studies.strength_mc import ensemble_realisation
 
     packings = [shipped_packing(f"disc-n80-gap0.15-seed{s}") for s in range(6)]
     assert len({p.n for p in packings}) > 1
@@ -375,7 +377,7 @@ def test_a_packing_with_a_mechanism_is_named():
     """A disc with one disk hanging off its rim by a single bond (a mechanism: the disk
     turns about its neighbour): the ensemble names the packing instead of returning NaN.
     Built from the lattice, not a random packing: a seed gives other disks on another CPU."""
-    from calibration.strength_study import specimen_ensemble
+    from calibration.lab.strength import specimen_ensemble
 
     disc = jd.geometry.lattice_disc(8)
     rim = int(np.argmax(disc.x[:, 0]))
@@ -388,13 +390,13 @@ def test_ghost_padding_keeps_the_solution():
     """A disc between glued platens padded with ghost disks and slots: the real disks move
     as without padding (1e-12), and the pattern has dpb^2 (n_disks + 2 n_contacts)
     entries."""
-    from calibration.virtual_lab import glued_platens
+    from calibration.lab.virtual_lab import platen_system
 
     packing = jd.geometry.lattice_disc(9)
     n_contacts = jd.detect_contacts(packing, contact_tol=0.15).n_contacts
     results = []
     for capacity in (None, (packing.n + 6, n_contacts + 9)):
-        system, (_, top, _, _), _, _ = glued_platens(packing, 0.15, capacity, length=1.0)
+        system, (_, top, _, _), _, _ = platen_system(packing, 0.15, capacity, length=1.0)
         unit = np.zeros((system.n_bodies, 3))
         unit[top, 1] = -1.0
         results.append(jd.solve.solve(system, jd.spfc_params(system, 1.0, 0.3, prescribed=unit)).displacement[: packing.n])

@@ -10,10 +10,10 @@ import numpy as np
 import pytest
 
 import jaxdem as jd
-from calibration.labdata import load_lab
-from calibration.material import PACKINGS, Material, specimen_file
-from calibration.scaled_model import GAUGES, Tunnel, fhem_gauges, spfc_tunnel, tunnel_twin
-from calibration.virtual_lab import ensemble_padding
+from calibration.fitting.labdata import load_lab
+from calibration.lab.material import PACKINGS, Material, specimen_file
+from calibration.lab.scaled_model import GAUGES, Tunnel, fhem_gauges, spfc_tunnel, tunnel_twin
+from calibration.lab.virtual_lab import ensemble_padding
 from jaxdem.geometry.specimens import elastic_skin
 
 LAB = Path(__file__).parents[1] / "calibration" / "examples" / "granite"

@@ -1,4 +1,4 @@
-"""Scale invariance of the solve (DESIGN.md section 1)."""
+"""Scale invariance of the solve (docs/design.md, "Conventions")."""
 
 import numpy as np
 import pytest

@@ -1,13 +1,13 @@
-"""What a scene does not contain is not computed (issue 7, part 1, for the linear SPFC
-scenes of ``jaxdem solve``): the jaxpr of the compiled solve is inspected."""
+"""What a scene does not contain is not computed (the linear SPFC scenes of
+``jaxdem solve``): the jaxpr of the compiled solve is inspected."""
 
 import jax
 import numpy as np
 from jax.extend.core import jaxprs_in_params
+from test_scene_cli import LATTICE_SCENE
 
 from jaxdem.scene import load_scene
 from jaxdem.solve import solve_static
-from test_scene_cli import LATTICE_SCENE
 
 GRAVITY = '\n[gravity]\ndensity = 2600.0\ng = [0.0, -9.81]\nthickness = 0.01\n'
 EIGEN = '\n[eigenforces]\nlambda_n = 1.0\nlambda_t = 0.5\n'

@@ -11,8 +11,8 @@ from jaxdem.cli import main
 from jaxdem.contact import ContactState
 from jaxdem.errors import SceneError
 from jaxdem.geometry.honeycomb import honeycomb_rectangle
+from jaxdem.io.plotting import disk_stress, pareto_front
 from jaxdem.models.fhem import fhem_params, fhem_system
-from jaxdem.plotting import disk_stress, pareto_front
 from jaxdem.scene import load_scene
 from jaxdem.solve.chunked import run_in_chunks
 from jaxdem.solve.fhem_static import solve_fhem

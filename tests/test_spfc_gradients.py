@@ -81,7 +81,7 @@ def test_forward_mode_equals_reverse_mode(setup):
 
 
 def test_cholesky_gradient_reuses_the_forward_factor(setup, monkeypatch):
-    from jaxdem.solve import cholesky
+    from jaxdem.linalg import cholesky
 
     system, p = setup
     calls = []

@@ -16,8 +16,8 @@ import numpy as np
 import pytest
 from distributed import Client, LocalCluster
 
-from jaxdem import montecarlo
-from jaxdem.montecarlo import run_study
+from jaxdem.stochastic import programs
+from jaxdem.stochastic.driver import run_study
 
 
 @pytest.fixture(scope="module")
@@ -89,7 +89,7 @@ def test_devices_and_a_client_are_refused_together(client):
 def test_a_partial_of_a_module_function_is_compiled_once_per_shape():
     import functools
 
-    montecarlo._programs.clear()
+    programs._programs.clear()
     first = run_study(functools.partial(weakest_link), 16, chunk=8, shared=(jnp.asarray(1.0),), progress=False)
     second = run_study(functools.partial(weakest_link), 16, seed=5, chunk=8, shared=(jnp.asarray(2.0),),
                        progress=False)

@@ -1,4 +1,4 @@
-"""The four-target fit (calibration.targets): E, nu, UCS and BTS together with bonds across gaps.
+"""The four-target fit (calibration.jobs.targets): E, nu, UCS and BTS together with bonds across gaps.
 
 The root finder against a closed-form ratio; the fit on the shipped 60-disk specimens
 (two packings): every target within its lab uncertainty, the BTS exactly the lab's (the
@@ -14,7 +14,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from calibration.targets import SMALL_TARGETS, TargetFit, TargetSetup, run_targets, solve_ratio
+from calibration.jobs.targets import SMALL_TARGETS, TargetFit, TargetSetup, run_targets, solve_ratio
 from jaxdem.errors import InvalidParameterError
 
 
@@ -60,10 +60,11 @@ def test_four_targets_on_small_specimens(tmp_path, monkeypatch):
     monkeypatch.setattr(TargetFit, "evaluate", lambda *a, **k: pytest.fail("a resumed fit ran a virtual test"))
     again = run_targets(tmp_path, setup=SMALL_TARGETS)
     assert again["law"] == result["law"] and json.loads((tmp_path / "result.json").read_text())["law"] == result["law"]
-    # N+ set on larger specimens: the ratio stage is reused, only the fitted law's tests run there
+    # N+ set on specimens of another size: the ratio stage is reused, only the fitted law's tests run there
+    # (smaller ones here, the cheapest shipped: the stage does not care which way the size goes)
     monkeypatch.setattr(TargetFit, "evaluate", lambda self, *law, disc_peaks=False: evaluate(self, *law, disc_peaks=True)
                         if disc_peaks else pytest.fail("the ratio stage ran again"))
-    larger = run_targets(tmp_path, setup=replace(SMALL_TARGETS, final_disks=120))
-    assert larger["c_over_tensile"] == result["c_over_tensile"] and larger["final_disks"] == 120
-    assert abs(larger["targets"]["BTS"]["mean"] / lab["BTS"] - 1.0) < 1e-9
-    assert larger["law"]["tensile"] != result["law"]["tensile"]
+    other = run_targets(tmp_path, setup=replace(SMALL_TARGETS, final_disks=40))
+    assert other["c_over_tensile"] == result["c_over_tensile"] and other["final_disks"] == 40
+    assert abs(other["targets"]["BTS"]["mean"] / lab["BTS"] - 1.0) < 1e-9
+    assert other["law"]["tensile"] != result["law"]["tensile"]

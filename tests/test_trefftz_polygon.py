@@ -1,4 +1,4 @@
-"""The hybrid-Trefftz polygon (issue 15): exact rigid modes and patch test on every
+"""The hybrid-Trefftz polygon: exact rigid modes and patch test on every
 convex cell the mesher makes, invariance under its numerical choices, accuracy on
 coarse meshes, gradients; and the paper's cell made consistent."""
 
@@ -10,11 +10,14 @@ from helpers import central_difference, relative_error
 
 from jaxdem.elements import ELEMENTS, hexagon_boundary, polygon_boundary, polygon_centroid
 from jaxdem.elements.trefftz_polygon import (
-    trefftz_body_tractions, trefftz_force_stiffness, trefftz_interior_stress, trefftz_parts,
+    trefftz_body_tractions,
+    trefftz_force_stiffness,
+    trefftz_interior_stress,
+    trefftz_parts,
 )
 from jaxdem.errors import InvalidParameterError
-from jaxdem.geometry.rigid import rigid_body_modes
 from jaxdem.geometry.honeycomb import honeycomb_rectangle
+from jaxdem.geometry.rigid import rigid_body_modes
 from jaxdem.solve.fhem_static import solve_fhem_jit
 
 
@@ -118,7 +121,7 @@ def test_interior_stress_of_a_uniform_strain_is_exact():
 
 
 def _cantilever_errors(rows, element, **kw):
-    from cantilever import E, HEIGHT, LENGTH, NU, TRACTION, cantilever_tip, fhem_cantilever
+    from cantilever import HEIGHT, LENGTH, NU, TRACTION, E, cantilever_tip, fhem_cantilever
 
     reference = cantilever_tip(LENGTH, HEIGHT, E, NU, TRACTION)
     out = []

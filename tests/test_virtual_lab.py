@@ -6,17 +6,24 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
+from helpers import shipped_cell, shipped_packing
 
 import jaxdem as jd
 from calibration import Parameter, ParameterSet, fit
-from calibration.virtual_lab import (
-    PAST_PEAK, biaxial_test, brazilian_test, failure_strain, first_crack_bts, periodic_elastic_test, squeeze,
-    tension_test, uniaxial_test,
+from calibration.lab.virtual_lab import (
+    PAST_PEAK,
+    biaxial_test,
+    brazilian_test,
+    failure_strain,
+    first_crack_bts,
+    periodic_elastic_test,
+    squeeze,
+    tension_test,
+    uniaxial_test,
 )
-from helpers import shipped_cell, shipped_packing
 from jaxdem.errors import InvalidParameterError
 from jaxdem.geometry import random_periodic_cell, remove_floating
-from jaxdem.models.homogenize import lattice_moduli
+from jaxdem.solve.homogenize import lattice_moduli
 
 
 def test_brazilian_first_crack_strength_is_linear_in_the_bond_strength():
@@ -39,12 +46,12 @@ def test_first_crack_is_where_the_hard_law_breaks_its_first_element(make, name, 
     test = make(shipped_packing(f"{name}-n60-gap0.05-seed2"), width=0.0)
     law = (1.0, 0.35, 1e-3, cohesion * 1e-3, 0.5)
     reading = float(test.first_crack(*law))
-    system, unit, load, share, spans = test.parts
+    setup = test.setup.first(2)
     probe = 1e-6 * float(test.failure_strain(1.0, 1e-3, cohesion * 1e-3))
-    small = squeeze(system, unit[:2], load[:2], share, spans, *law, probe, 0.0, relax=0)
+    small = squeeze(setup, *law, probe, width=0.0, relax=0)
     at = probe * reading / float(test.stress_per_load * test.load(small)[1])
     for factor, broken in ((1.0 - 1e-6, 0), (1.0 + 1e-6, 1)):
-        result = squeeze(system, unit[:2], load[:2], share, spans, *law, factor * at, 0.0, relax=0)
+        result = squeeze(setup, *law, factor * at, width=0.0, relax=0)
         assert int(np.sum(np.asarray(result.intact[1]) < 0.5)) >= broken and bool(result.converged[1])
         if not broken:
             assert int(np.sum(np.asarray(result.intact[1]) < 0.5)) == 0
@@ -85,7 +92,7 @@ def test_sliding_platens_free_the_lateral_expansion_and_converge_to_the_lattice_
     for n in (6, 12):
         packing = jd.triangular_packing(n, n)
         glued, sliding = (uniaxial_test(packing, width=0.01, bond_gap=1e-6, platens=p) for p in ("glued", "sliding"))
-        held = np.asarray(sliding.parts[0].free).reshape(-1, 3)[: packing.n] == 0
+        held = np.asarray(sliding.setup.system.free).reshape(-1, 3)[: packing.n] == 0
         assert held[sliding.top, 1].all() and not held[:, 2].any() and held[:, 0].sum() == 1  # axis only, one disk
         glued.travel = sliding.travel = 1.0
         result = sliding(1.0, 0.2, 1e-3, 3e-3, 0.5)
@@ -167,16 +174,16 @@ def test_fit_of_a_random_packing_to_lab_E_and_nu():
 def test_a_platen_run_goes_on_through_a_cascade_to_the_load_drop():
     # bonds across gaps with c = 10 N+: a 120-disk rectangle whose runs without dynamic
     # relaxation ended where an increment's cascade failed to converge, the load still rising
-    from calibration.material import Material
-    from calibration.virtual_lab import _platen_run, squeeze
+    from calibration.lab.material import Material
+    from calibration.lab.virtual_lab import _platen_run, squeeze
 
     material = Material()
     specimen = material.strength_specimens("rectangle", 120, material.seeds[2:3])[0][0]
     kn, kt, tensile, tan_phi = 9.2424e10, 3.2019e10, 1.9862e5, 0.5  # the main job's springs
-    run, top, _, parts = _platen_run(specimen, 1.0, 0.05, np.linspace(0.0, 1.0, 101), span_gaps=True)
+    run, top, _, setup = _platen_run(specimen, 1.0, 0.05, np.linspace(0.0, 1.0, 101), span_gaps=True)
     strain = 10.0 * failure_strain(kn, tensile, 10.0 * tensile, float(specimen.packing.r.mean()))
     bonds = (kn, kt, tensile, 10.0 * tensile, tan_phi, strain)
-    relaxed, plain = run(*bonds), squeeze(*parts, *bonds, 0.05, relax=0)
+    relaxed, plain = run(*bonds), squeeze(setup, *bonds, width=0.05, relax=0)
     load = {name: -np.asarray(r.reaction[:, top, 1]).sum(axis=1) for name, r in (("relaxed", relaxed), ("plain", plain))}
     ok = np.asarray(relaxed.converged)
     last = int(np.flatnonzero(ok)[-1])

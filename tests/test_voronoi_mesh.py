@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from calibration.fhem_lab import fhem_brazilian, fhem_uniaxial
+from calibration.lab.fhem import fhem_brazilian, fhem_uniaxial
 from jaxdem.errors import InvalidGeometryError, InvalidParameterError
 from jaxdem.geometry.honeycomb import _area
 from jaxdem.geometry.voronoi import HEXAGON_AREA, voronoi_mesh
@@ -99,7 +99,8 @@ def test_friction_fit_on_random_cells_reaches_the_granite_ratio():
     interfaces' tension), both strengths scale with c and UCS/BTS rises with tan(phi)
     alone: the fit finds the friction that gives Lac du Bonnet's 22.2 and T, c from its
     BTS; the strengths at the fitted law are the lab's."""
-    from calibration.fhem_lab import fhem_strength, fit_fhem_friction
+    from calibration.jobs.fhem_fit import fit_fhem_friction
+    from calibration.lab.fhem import fhem_strength
 
     E, nu, ucs_lab, bts_lab = 69e9, 0.26, 200e6, 9e6
     uniaxial, brazilian = [fhem_uniaxial(6, mesh="voronoi", seed=2)], [fhem_brazilian(6, mesh="voronoi", seed=2)]

@@ -1,15 +1,15 @@
-"""ParaView output (issue 7, part 3): the VTK files load back with their fields."""
+"""ParaView output: the VTK files load back with their fields."""
 
 import xml.etree.ElementTree as ET
 
 import meshio
 import numpy as np
+from fracture_cases import _bonds, _platen_path
+from test_fhem_assembly import _tension_block
 
 import jaxdem as jd
-from fracture_cases import _bonds, _platen_path
+from jaxdem.io.vtk import fhem_grid, spfc_grid, spfc_series, write_series
 from jaxdem.solve.incremental import run_spfc
-from jaxdem.vtk import fhem_grid, spfc_grid, spfc_series, write_series
-from test_fhem_assembly import _tension_block
 
 
 def _disc():

@@ -5,11 +5,21 @@ A law maps ``(jump, history, params) -> (force or traction, new history)``;
 gradients (:mod:`.smooth`).
 """
 
-from .bond import (RESIDUAL, BondParams, ContactState, bond_law, bond_params, bonded_with_walls, failure_index,
-                   gap_eigenforces, intact_fraction, strength_scale)
-from .normal import cut_off, elastic_normal
-from .shear import elliptic, mohr_coulomb, residual_friction
-from .smooth import clamp, ramp, step
+from jaxdem.contact.bond import (
+                   RESIDUAL,
+                   BondParams,
+                   ContactState,
+                   bond_law,
+                   bond_params,
+                   bonded_with_walls,
+                   failure_index,
+                   gap_eigenforces,
+                   intact_fraction,
+                   strength_scale,
+)
+from jaxdem.contact.normal import cut_off, elastic_normal
+from jaxdem.contact.shear import elliptic, mohr_coulomb, residual_friction
+from jaxdem.contact.smooth import clamp, ramp, step
 
 __all__ = [
     "RESIDUAL", "BondParams", "ContactState", "bond_law", "bond_params", "bonded_with_walls", "clamp", "cut_off", "elastic_normal", "elliptic",

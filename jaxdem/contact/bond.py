@@ -38,13 +38,14 @@ smoothed too.
 from __future__ import annotations
 
 import equinox as eqx
-import numpy as np
 import jax.numpy as jnp
+import numpy as np
 from jaxtyping import Array, Float
 
-from .normal import cut_off, elastic_normal
-from .shear import elliptic, mohr_coulomb, residual_friction
-from .smooth import clamp, step
+from jaxdem.contact.normal import cut_off, elastic_normal
+from jaxdem.contact.shear import elliptic, mohr_coulomb, residual_friction
+from jaxdem.contact.smooth import clamp, step
+from jaxdem.errors import InvalidParameterError, is_traced
 
 RESIDUAL = 1e-6  # tension stiffness left in a broken contact, relative to k_n
 
@@ -168,9 +169,6 @@ def check_law_values(**values) -> None:
     """Raise :class:`~jaxdem.errors.InvalidParameterError` naming the first concrete value
     that is not finite, or not positive (``kn``, ``kt``) or non-negative (the others:
     strengths, friction, width, residual); traced values are skipped."""
-    from ..elements.kelvin import is_traced
-    from ..errors import InvalidParameterError
-
     for name, v in values.items():
         if is_traced(v):
             continue
@@ -199,8 +197,6 @@ def bond_params(n: int, kn, kt, tensile, cohesion, tan_phi=0.0, tan_phi_r=None, 
     defaults to ``tan_phi``. Concrete values are checked
     (:class:`~jaxdem.errors.InvalidParameterError`): stiffnesses positive,
     strengths, friction, width, residual and ``gap`` non-negative, everything finite."""
-    from ..errors import InvalidParameterError
-
     tan_phi_r = tan_phi if tan_phi_r is None else tan_phi_r
     values = dict(kn=kn, kt=kt, tensile=tensile, cohesion=cohesion, tan_phi=tan_phi, tan_phi_r=tan_phi_r)
     check_law_values(**values, width=width, residual=residual, **({} if gap is None else {"gap": gap}))

@@ -11,15 +11,36 @@ code as hexagons:
 - ``"bem_equilibrated"``, ``"bem_projected"``: the paper's cell without its rigid-mode defects.
 """
 
-from .bem_hexagon import (
-    LOG_REFERENCE, PolygonBoundary, bem_body_tractions, bem_matrices, bem_parts, bem_stiffness, bem_stiffness_from_parts,
-    hexagon_boundary, hexagon_stiffness, hexagon_vertices, polygon_boundary, polygon_centroid,
+from jaxdem.elements.bem_consistent import bem_consistent_parts, bem_equilibrated_stiffness, bem_projected_stiffness
+from jaxdem.elements.bem_hexagon import (
+    LOG_REFERENCE,
+    PolygonBoundary,
+    bem_body_tractions,
+    bem_matrices,
+    bem_parts,
+    bem_stiffness,
+    bem_stiffness_from_parts,
+    hexagon_boundary,
+    hexagon_stiffness,
+    hexagon_vertices,
+    polygon_boundary,
+    polygon_centroid,
 )
-from .bem_consistent import bem_consistent_parts, bem_equilibrated_stiffness, bem_projected_stiffness
-from .kelvin import effective_poisson, kelvin_kernels
-from .segment_integrals import MOMENTS, segment_moments
-from .trefftz_polygon import trefftz_body_tractions, trefftz_interior_stress, trefftz_parts, trefftz_stiffness_from_parts
-from .vem_hexagon import vem_body_tractions, vem_hexagon_stiffness, vem_parts, vem_stiffness, vem_stiffness_from_parts
+from jaxdem.elements.kelvin import effective_poisson, kelvin_kernels
+from jaxdem.elements.segment_integrals import MOMENTS, segment_moments
+from jaxdem.elements.trefftz_polygon import (
+    trefftz_body_tractions,
+    trefftz_interior_stress,
+    trefftz_parts,
+    trefftz_stiffness_from_parts,
+)
+from jaxdem.elements.vem_hexagon import (
+    vem_body_tractions,
+    vem_hexagon_stiffness,
+    vem_parts,
+    vem_stiffness,
+    vem_stiffness_from_parts,
+)
 
 #: element kinds: (material-free parts of a polygon boundary, traction stiffness from the parts,
 #: body-force tractions from the parts)

@@ -1,5 +1,5 @@
-"""The paper's BEM cell made consistent: two variants that remove its rigid-mode defects
-(issue 15), to show how much of its error they cause.
+"""The paper's BEM cell made consistent: two variants that remove its rigid-mode defects,
+to show how much of its error they cause.
 
 The paper's cell (:mod:`jaxdem.elements.bem_hexagon`) has nodal forces ``f = L a K u``
 that are not self-equilibrated (their resultant moment is not zero) and a stiffness
@@ -19,8 +19,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .bem_hexagon import bem_parts, bem_stiffness_from_parts
-from ..geometry.rigid import rigid_body_modes
+from jaxdem.elements.bem_hexagon import bem_parts, bem_stiffness_from_parts
+from jaxdem.geometry.rigid import rigid_body_modes
 
 
 def bem_consistent_parts(boundary) -> dict[str, np.ndarray]:

@@ -24,7 +24,7 @@ for any user unit, and the element never meets the degenerate scale. With
 plateau of best conditioning for every ``nu`` in ``(-1, 0.5)``
 (``tests/test_bem_hexagon.py`` measures it).
 
-**Known defects of this element** (measured in the tests; DESIGN.md section 2).
+**Known defects of this element** (measured in the tests; ``docs/design.md``, "Corrections to the paper").
 ``K`` is not symmetric: ``||K - K^T|| / ||K|| = 0.052`` for ``n = 1``. The value
 depends on ``rho``; it is 0.080 with ``rho = a``. ``K`` annihilates the two rigid
 translations to round-off, but not the rigid rotation:
@@ -45,9 +45,9 @@ from functools import lru_cache
 import jax.numpy as jnp
 import numpy as np
 
-from ..errors import InvalidParameterError
-from .kelvin import check_elastic_constants, effective_poisson
-from .segment_integrals import domain_moments, segment_moments
+from jaxdem.elements.kelvin import check_elastic_constants, effective_poisson
+from jaxdem.elements.segment_integrals import domain_moments, segment_moments
+from jaxdem.errors import InvalidParameterError
 
 LOG_REFERENCE = 1.25  # rho / a: reference length of ln r in the Kelvin kernel
 

@@ -19,9 +19,9 @@ from __future__ import annotations
 import jax
 import jax.numpy as jnp
 
-from .bem_hexagon import PolygonBoundary, bem_from_parts, body_from_parts, body_parts, kernel_parts
-from .kelvin import effective_poisson
-from .segment_integrals import segment_moments
+from jaxdem.elements.bem_hexagon import PolygonBoundary, bem_from_parts, body_from_parts, body_parts, kernel_parts
+from jaxdem.elements.kelvin import effective_poisson
+from jaxdem.elements.segment_integrals import segment_moments
 
 
 def interior_displacement(boundary: PolygonBoundary, xi, u, p, E, nu, a, plane: str = "strain", body=None):

@@ -12,7 +12,7 @@ are, with ``r = y - x``, ``r_i' = r_i / |r|`` and ``dr/dn = r' . n``
         B = -1 / (4 pi (1 - nu)).
 
 The paper prints ``u*`` with ``M`` multiplying the whole bracket: that is a typo
-(DESIGN.md section 2); only ``delta_ik ln r`` carries ``M``. ``rho`` is the
+(``docs/design.md``, "Corrections to the paper"); only ``delta_ik ln r`` carries ``M``. ``rho`` is the
 reference length of the logarithm. It changes ``u*`` by a constant, which a
 self-equilibrated traction field does not feel, but it decides where the
 discrete system is singular (the degenerate scale). The hexagon element sets it
@@ -24,15 +24,9 @@ unchanged.
 
 from __future__ import annotations
 
-import jax
 import numpy as np
 
-from ..errors import InvalidParameterError
-
-
-def is_traced(*values) -> bool:
-    """Whether any value is a JAX tracer (inside jit/grad/vmap, where no check can run)."""
-    return any(isinstance(v, jax.core.Tracer) for v in values)
+from jaxdem.errors import InvalidParameterError, is_traced
 
 
 def check_elastic_constants(E, nu) -> None:

@@ -49,9 +49,10 @@ from __future__ import annotations
 import jax.numpy as jnp
 import numpy as np
 
-from ..geometry.rigid import rigid_body_modes
-from .bem_hexagon import hexagon_boundary, polygon_centroid
-from .kelvin import check_elastic_constants, effective_poisson
+from jaxdem.elements.bem_hexagon import hexagon_boundary, polygon_centroid
+from jaxdem.elements.kelvin import check_elastic_constants, effective_poisson
+from jaxdem.geometry.rigid import rigid_body_modes
+
 
 def _linear_fields(nodes: np.ndarray) -> np.ndarray:
     """``(12 n, 6)``: translations x, y, rotation, strains xx, yy, xy at the nodes."""

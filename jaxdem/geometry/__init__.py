@@ -4,17 +4,31 @@ Everything here is NumPy: it runs once per scene, before anything is compiled,
 and produces fixed-shape arrays (see :class:`ContactTopology`).
 """
 
-from .contacts import ContactTopology, detect_contacts, ghost_capacity, padded_with_ghosts
-from .flat_joints import FlatJoints, flat_joints, slit_joints
-from .grains import grain_clusters, inner_bonds
-from .io import read_csv, read_yade, write_csv
-from .lattice import lattice_disc, triangular_packing, triangular_periodic_cell
-from .packing import Packing
-from .specimens import Specimen, cell_specimen, disc_specimen, load_specimen, rectangle_specimen, tunnel_specimen
-from .statistics import packing_statistics
-from .random_packing import (random_disc, random_packing, random_periodic_cell, random_specimen, remove_floating,
-                             remove_mechanisms, zero_energy_modes)
-from .walls import Wall, platen
+from jaxdem.geometry.contacts import ContactTopology, detect_contacts, ghost_capacity, padded_with_ghosts
+from jaxdem.geometry.flat_joints import FlatJoints, flat_joints, slit_joints
+from jaxdem.geometry.grains import grain_clusters, inner_bonds
+from jaxdem.geometry.io import read_csv, read_yade, write_csv
+from jaxdem.geometry.lattice import lattice_disc, triangular_packing, triangular_periodic_cell
+from jaxdem.geometry.packing import Packing
+from jaxdem.geometry.random_packing import (
+                             random_disc,
+                             random_packing,
+                             random_periodic_cell,
+                             random_specimen,
+                             remove_floating,
+                             remove_mechanisms,
+                             zero_energy_modes,
+)
+from jaxdem.geometry.specimens import (
+                             Specimen,
+                             cell_specimen,
+                             disc_specimen,
+                             load_specimen,
+                             rectangle_specimen,
+                             tunnel_specimen,
+)
+from jaxdem.geometry.statistics import packing_statistics
+from jaxdem.geometry.walls import Wall, platen
 
 __all__ = [
     "ContactTopology", "FlatJoints", "Packing", "Specimen", "Wall", "cell_specimen", "disc_specimen", "load_specimen",

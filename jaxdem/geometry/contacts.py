@@ -26,9 +26,9 @@ from dataclasses import dataclass, replace
 import numpy as np
 from scipy.spatial import cKDTree
 
-from ..errors import OverlapError
-from .packing import Packing
-from .walls import Wall
+from jaxdem.errors import OverlapError
+from jaxdem.geometry.packing import Packing
+from jaxdem.geometry.walls import Wall
 
 
 @dataclass(frozen=True)

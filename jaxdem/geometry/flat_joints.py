@@ -36,8 +36,8 @@ import equinox as eqx
 import jax.numpy as jnp
 import numpy as np
 
-from ..errors import InvalidParameterError
-from .contacts import ContactTopology
+from jaxdem.errors import InvalidParameterError
+from jaxdem.geometry.contacts import ContactTopology
 
 
 @dataclass(frozen=True)
@@ -120,7 +120,7 @@ def slit_joints(joints: FlatJoints, fraction: float, seed: int = 0, eligible=Non
     demand (a vanished strength counts as broken), and they act as closed or open cracks
     from the first increment. With an installation gap (the flat-joint model's gapped
     contacts) they are open cracks until the gap has closed: give them the eigenforces of
-    :func:`jaxdem.contact.gap_eigenforces` (``calibration.virtual_lab.squeeze`` takes
+    :func:`jaxdem.contact.gap_eigenforces` (``calibration.lab.virtual_lab.squeeze`` takes
     ``gap``). Joints of ``eligible`` elements (default every disk-disk joint; a glued
     platen's own bonds should be left out) are drawn without replacement by NumPy's
     ``default_rng(seed)``, so the choice depends on the topology and the seed only, not

@@ -22,8 +22,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..errors import InvalidParameterError
-from .contacts import ContactTopology
+from jaxdem.errors import InvalidParameterError
+from jaxdem.geometry.contacts import ContactTopology
 
 
 def _disk_bonds(topology: ContactTopology) -> np.ndarray:

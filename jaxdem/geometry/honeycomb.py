@@ -40,7 +40,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from ..errors import InvalidGeometryError
+from jaxdem.errors import InvalidGeometryError
 
 _TOL = 1e-9  # geometric tolerance in units of a
 

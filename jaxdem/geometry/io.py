@@ -12,8 +12,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import InvalidGeometryError
-from .packing import Packing
+from jaxdem.errors import InvalidGeometryError
+from jaxdem.geometry.packing import Packing
 
 
 def read_csv(path: str | Path) -> Packing:

@@ -3,14 +3,14 @@
 Rows of equal disks of radius ``R`` touching their neighbours: row spacing
 ``sqrt(3) R``, odd rows shifted by ``R``. Every interior disk has six contacts at
 angles ``k pi / 3``. This is the lattice whose effective moduli have the closed
-form of :func:`jaxdem.models.lattice_moduli` (DESIGN.md section 2).
+form of :func:`jaxdem.solve.lattice_moduli` (``docs/design.md``, "Exact answers").
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from .packing import Packing
+from jaxdem.geometry.packing import Packing
 
 
 def triangular_packing(nx: int, ny: int, radius: float = 1.0, origin=(0.0, 0.0)) -> Packing:

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import EmptyPackingError, InvalidGeometryError
+from jaxdem.errors import EmptyPackingError, InvalidGeometryError
 
 
 @dataclass(frozen=True)

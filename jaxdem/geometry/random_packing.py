@@ -28,11 +28,14 @@ from __future__ import annotations
 import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
+from scipy.sparse.linalg import eigsh
 from scipy.spatial import cKDTree
 
-from ..errors import InvalidGeometryError
-from .contacts import detect_contacts
-from .packing import Packing
+from jaxdem.errors import InvalidGeometryError
+from jaxdem.geometry.contacts import detect_contacts
+from jaxdem.geometry.kinematics import jump_operator
+from jaxdem.geometry.packing import Packing
+from jaxdem.geometry.walls import platen
 
 JAMMING_FRACTION = 0.84  # random close packing of 2D polydisperse disks, approximately
 JAMMED_OVERLAP = 1e-6  # relative overlap left by the relaxation that marks a jammed state
@@ -258,17 +261,21 @@ def remove_floating(packing: Packing, contact_tol: float, min_contacts: int = 2,
 
 def zero_energy_modes(packing: Packing, contact_tol: float) -> np.ndarray:
     """An orthonormal basis ``(3 n, m)`` of the zero-energy modes of the free bonded
-    assembly (``spfc_system`` with unit springs, 3 DOF per disk in its scaled units): its
-    3 rigid-body modes and any mechanism (shift-invert Lanczos for the 9 lowest modes,
-    ARPACK with a fixed start vector)."""
-    from scipy.sparse.linalg import eigsh
-
-    from ..models.spfc import spfc_params, spfc_system
-
-    system = spfc_system(detect_contacts(packing, contact_tol=contact_tol))
-    params = spfc_params(system, 1.0, 1.0)
-    K = system.pattern.to_scipy(system.pattern.assemble(system.stiffness_blocks(
-        np.stack([params.kn, params.kt], axis=1))))
+    assembly with unit springs (3 DOF per disk, ``(u_x, u_y) / r_mean`` and ``phi``, the
+    scaled units of :func:`jaxdem.models.spfc_system`): its 3 rigid-body modes and any
+    mechanism. The stiffness is ``R^T R`` with ``R`` the rigidity matrix of the contact
+    jumps (:func:`~jaxdem.geometry.kinematics.jump_operator`, eq. 17a); shift-invert
+    Lanczos for the 9 lowest modes, ARPACK with a fixed start vector."""
+    topo = detect_contacts(packing, contact_tol=contact_tol)
+    length = float(np.mean(topo.radius))
+    b = jump_operator(topo.normal, (topo.point - topo.centre[topo.i]) / length,
+                      (topo.point - topo.centre[topo.j] - topo.shift) / length, True) * topo.mask[:, None, None]
+    dofs = np.arange(3 * topo.n_bodies).reshape(-1, 3)
+    cols = np.concatenate([dofs[topo.i], dofs[topo.j]], axis=1)  # (nc, 6)
+    rows = np.arange(2 * topo.n_contacts).reshape(-1, 2)
+    R = coo_matrix((b.ravel(), (np.repeat(rows, 6, axis=1).ravel(), np.tile(cols, (1, 2)).ravel())),
+                   shape=(2 * topo.n_contacts, 3 * topo.n_bodies)).tocsr()
+    K = (R.T @ R).tocsr()
     scale = K.diagonal().max()
     values, vectors = eigsh(K, k=min(9, K.shape[0] - 1), sigma=-1e-6 * scale, which="LM", v0=np.ones(K.shape[0]))
     return vectors[:, values < 1e-9 * scale]
@@ -308,8 +315,6 @@ def random_specimen(n: int, aspect: float = 2.0, fraction: float = 0.80, bond_ga
     ``H / W = aspect`` whose bottom and top faces are flat (the disks were relaxed against
     them), with rattlers and disks with fewer than 2 bonds removed (``bond_gap``: the bond
     tolerance of :func:`detect_contacts`, walls at bottom and top counting)."""
-    from .walls import platen
-
     packing = random_packing(n, fraction, aspect, seed=seed, **options)
     return remove_floating(packing, bond_gap, 2, walls=[platen(packing, "bottom"), platen(packing, "top")])
 
@@ -321,8 +326,6 @@ def random_disc(n: int, flat: float = 0.35, fraction: float = 0.80, bond_gap: fl
     radius ``R``, so that the disc is flattened at top and bottom where its surface makes
     the angle ``flat`` with the vertical axis (the box faces: platens then load several
     disks); cleaned as :func:`random_specimen`."""
-    from .walls import platen
-
     area = np.pi - 2.0 * (flat - np.sin(flat) * np.cos(flat))  # of the flattened disc, in R^2
     estimate = np.sqrt(np.pi * n / (fraction * area))  # R in mean disk radii
     box_n = int(round(n * 4.0 * np.cos(flat) / area * (estimate / (estimate - 1.0)) ** 2))  # rim layer lost

@@ -21,8 +21,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .contacts import detect_contacts
-from .packing import Packing
+from jaxdem.geometry.contacts import detect_contacts
+from jaxdem.geometry.packing import Packing
 
 
 def packing_statistics(packing: Packing, contact_tol: float, cell=None, margin: float = 2.0,

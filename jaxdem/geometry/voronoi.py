@@ -1,7 +1,7 @@
 """Random convex cells for the FHEM: a centroidal Voronoi tessellation clipped to a convex outline.
 
 A honeycomb's interfaces lie at three fixed angles, so its strength depends on how the
-specimen is turned against the load (README, issue 14); a rock's grains have no such
+specimen is turned against the load; a rock's grains have no such
 preferred directions. :func:`voronoi_mesh` covers a convex outline by convex polygons of
 random shape and orientation and of one mean size:
 
@@ -25,12 +25,20 @@ sample, and what depends on it is reported over several seeds.
 from __future__ import annotations
 
 import numpy as np
-from scipy.sparse.csgraph import connected_components
 from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
 from scipy.spatial import Delaunay, cKDTree
 
-from ..errors import InvalidGeometryError
-from .honeycomb import PolygonMesh, _area, _check_outline, _clip, _face_names, _half_plane, _mesh_from_cells
+from jaxdem.errors import InvalidGeometryError
+from jaxdem.geometry.honeycomb import (
+    PolygonMesh,
+    _area,
+    _check_outline,
+    _clip,
+    _face_names,
+    _half_plane,
+    _mesh_from_cells,
+)
 
 HEXAGON_AREA = 1.5 * np.sqrt(3.0)  # in units of a^2
 

@@ -13,8 +13,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import InvalidGeometryError
-from .packing import Packing
+from jaxdem.errors import InvalidGeometryError
+from jaxdem.geometry.packing import Packing
 
 
 @dataclass(frozen=True)

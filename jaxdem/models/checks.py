@@ -28,8 +28,8 @@ import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
-from ..errors import FloatingBodyError, InvalidParameterError, RigidBodyModeError
-from ..geometry.rigid import rigid_body_modes
+from jaxdem.errors import FloatingBodyError, InvalidParameterError, RigidBodyModeError
+from jaxdem.geometry.rigid import rigid_body_modes
 
 ZERO_ENERGY = 1e-12  # relative energy below which a mode counts as free
 

@@ -41,12 +41,12 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Bool, Float, Int
 
-from ..elements import ELEMENTS, SYMMETRIC, polygon_boundary
-from ..elements.kelvin import check_elastic_constants, effective_poisson, is_traced
-from ..errors import InvalidParameterError
-from ..geometry.honeycomb import PolygonMesh
-from ..geometry.rigid import rigid_body_modes
-from ..solve.sparse import SparsePattern, build_pattern
+from jaxdem.elements import ELEMENTS, SYMMETRIC, polygon_boundary
+from jaxdem.elements.kelvin import check_elastic_constants, effective_poisson
+from jaxdem.errors import InvalidParameterError, is_traced
+from jaxdem.geometry.honeycomb import PolygonMesh
+from jaxdem.geometry.rigid import rigid_body_modes
+from jaxdem.linalg.sparse import SparsePattern, build_pattern
 
 # Penalty alpha = k_n a / E, per dtype, from the penalty study (8 x 8 VEM block in tension,
 # tests/test_fhem_domains.py). The interface compliance costs -0.56 / alpha of stiffness;

@@ -5,7 +5,7 @@ tangential spring (eq. 11):
 
     N = k_n Delta_n + lambda_n,   Q = k_t Delta_t + lambda_t,
 
-with the jumps ``Delta`` of :mod:`jaxdem.models.kinematics` (eq. 17a), tension
+with the jumps ``Delta`` of :mod:`jaxdem.geometry.kinematics` (eq. 17a), tension
 positive, and eigenforces ``lambda`` (eq. 10). The rotation of eq. (12)-(14) into
 ``x, y`` is the transposed jump operator: the generalised force on the bodies is
 ``B^T (N, Q)``, whose third row is the moment ``r_i Q`` of eq. (18). Static
@@ -14,7 +14,7 @@ equilibrium (eq. 19) is ``B^T (N, Q) = f_ext + reactions``, i.e.
 
 DOFs per body: ``(u_x, u_y, phi)`` with rotations, ``(u_x, u_y)`` without (the
 paper allows it; it is exact only when ``k_t = 0`` or the scene has no rotation
-to transmit, DESIGN.md section 2). Global DOF ``b * dpb + k``.
+to transmit, ``docs/design.md``, "Corrections to the paper"). Global DOF ``b * dpb + k``.
 
 Units and scaling: arrays of :class:`SPFCParams` are in the user's units; the
 solver works in units of ``length`` (the mean disk radius) and ``k_ref`` (the mean
@@ -30,11 +30,11 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Bool, Float, Int
 
-from ..errors import FloatingBodyError
-from ..geometry.contacts import ContactTopology
-from ..geometry.rigid import rigid_body_modes
-from ..solve.sparse import SparsePattern, build_pattern
-from .kinematics import jump_operator
+from jaxdem.errors import FloatingBodyError
+from jaxdem.geometry.contacts import ContactTopology
+from jaxdem.geometry.kinematics import jump_operator
+from jaxdem.geometry.rigid import rigid_body_modes
+from jaxdem.linalg.sparse import SparsePattern, build_pattern
 
 
 class SPFCParams(eqx.Module):
@@ -137,6 +137,16 @@ class SPFCSystem(eqx.Module):
         if params.eigen is not None:
             F = F + params.eigen
         return F * self.mask[:, None]
+
+
+def solver_units(kn, mask, length: float, dpb: int, xp=jnp):
+    """The units the SPFC solvers work in (``docs/design.md``, "Conventions"): ``(k_ref,
+    force_unit)``, ``k_ref`` the mean ``k_n`` over the active contacts (``mask`` 1 or
+    True) and ``force_unit`` ``(dpb,)`` the force and moment units ``k_ref L`` and
+    ``k_ref L^2`` (``L = length``), in ``kn``'s dtype. ``xp``: ``jax.numpy`` inside the
+    solves, ``numpy`` in the host searches."""
+    k_ref = xp.sum(kn * mask) / xp.maximum(xp.sum(mask), 1.0)
+    return k_ref, k_ref * length * xp.asarray([1.0, 1.0, length][:dpb], dtype=xp.result_type(kn))
 
 
 def spfc_system(topology: ContactTopology, rotations: bool = True, fixed=None, dtype=jnp.float64,

@@ -14,11 +14,11 @@ inspects the compiled programs for it.
 
 from pathlib import Path
 
-from ..errors import SceneError
-from .fhem import FHEMScene
-from .law import Increments
-from .schema import read_toml
-from .spfc import SPFCScene
+from jaxdem.errors import SceneError
+from jaxdem.scene.fhem import FHEMScene
+from jaxdem.scene.law import Increments
+from jaxdem.scene.schema import read_toml
+from jaxdem.scene.spfc import SPFCScene
 
 MODELS = {"spfc": SPFCScene, "fhem": FHEMScene}
 

@@ -32,14 +32,17 @@ from pathlib import Path
 
 import numpy as np
 
-from ..contact.bond import BondParams
-from ..elements import ELEMENTS
-from ..errors import InvalidGeometryError, InvalidParameterError, SceneError
-from ..geometry.honeycomb import PolygonMesh, honeycomb_mesh, honeycomb_rectangle
-from ..models.fhem import FHEMParams, FHEMSystem, edge_nodes, fhem_params, fhem_system, traction_loads
-from ..solve.linear import SCENE_METHODS
-from .law import Increments, proportional_path, read_increments, read_law
-from .schema import apply_dofs, check_keys, choice, integer, number, pair, read_toml
+from jaxdem.contact.bond import BondParams
+from jaxdem.elements import ELEMENTS
+from jaxdem.errors import InvalidGeometryError, InvalidParameterError, SceneError
+from jaxdem.geometry.honeycomb import PolygonMesh, honeycomb_mesh, honeycomb_rectangle
+from jaxdem.linalg.linear import SCENE_METHODS
+from jaxdem.models.checks import check_fhem_supports
+from jaxdem.models.fhem import FHEMParams, FHEMSystem, edge_nodes, fhem_params, fhem_system, traction_loads
+from jaxdem.scene.law import Increments, proportional_path, read_increments, read_law
+from jaxdem.scene.schema import apply_dofs, check_keys, choice, integer, number, pair, read_toml
+from jaxdem.solve.fhem_static import solve_fhem
+from jaxdem.solve.incremental import run_fhem
 
 _KEYS = {
     "": {"title", "model", "mesh", "material", "gravity", "eigenstrain", "solver", "faces", "law", "increments"},
@@ -137,14 +140,10 @@ class FHEMScene:
 
     def check(self) -> None:
         """Name a cluster of cells left free to move rigidly (before an incremental run)."""
-        from ..models.checks import check_fhem_supports
-
         check_fhem_supports(self.system)
 
     def solve(self):
         """Checked static solve of a linear scene (:func:`jaxdem.solve.fhem_static.solve_fhem`)."""
-        from ..solve.fhem_static import solve_fhem
-
         return solve_fhem(self.system, self.params, self.method)
 
     def path(self):
@@ -152,8 +151,6 @@ class FHEMScene:
 
     def run(self, path, state=None, u_start=None, peak_start=0.0, direction=None):
         """Run ``path`` (or a chunk of it): :func:`~jaxdem.solve.incremental.run_fhem`."""
-        from ..solve.incremental import run_fhem
-
         return run_fhem(self.system, self.params, self.law, path, state=state, u_start=u_start,
                         peak_start=peak_start, direction=direction, **self.increments.options())
 

@@ -31,10 +31,10 @@ from dataclasses import dataclass
 import jax.numpy as jnp
 import numpy as np
 
-from ..contact.bond import RESIDUAL, bond_params
-from ..errors import InvalidParameterError, SceneError
-from ..solve.incremental import MAX_INCREMENT, LoadPath
-from .schema import check_keys, choice, flag, integer, number
+from jaxdem.contact.bond import RESIDUAL, bond_params
+from jaxdem.errors import InvalidParameterError, SceneError
+from jaxdem.scene.schema import check_keys, choice, flag, integer, number
+from jaxdem.solve.incremental import MAX_INCREMENT, LoadPath
 
 LAW_KEYS = {"tensile", "cohesion", "tan_phi", "tan_phi_r", "width", "residual", "shear_breaks",
             "cohesion_in_tension", "exponent", "delta_ref", "k0", "wall_tan_phi", "span_gaps"}

@@ -14,7 +14,7 @@ from __future__ import annotations
 import tomllib
 from pathlib import Path
 
-from ..errors import SceneError
+from jaxdem.errors import SceneError
 
 
 def read_toml(path: str | Path) -> dict:

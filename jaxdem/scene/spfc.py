@@ -33,16 +33,29 @@ from pathlib import Path
 
 import numpy as np
 
-from ..contact.bond import BondParams
-from ..errors import SceneError
-from ..geometry import (
-    ContactTopology, FlatJoints, Packing, Wall, detect_contacts, flat_joints, platen, random_packing, read_csv,
-    read_yade, remove_floating, triangular_packing,
+from jaxdem.contact.bond import BondParams
+from jaxdem.errors import SceneError
+from jaxdem.geometry import (
+    ContactTopology,
+    FlatJoints,
+    Packing,
+    Wall,
+    detect_contacts,
+    flat_joints,
+    platen,
+    random_packing,
+    read_csv,
+    read_yade,
+    remove_floating,
+    triangular_packing,
 )
-from ..models.spfc import SPFCParams, SPFCSystem, spfc_params, spfc_system
-from .law import Increments, proportional_path, read_increments, read_law
-from ..solve.linear import SCENE_METHODS
-from .schema import apply_dofs, check_keys, choice, flag, integer, number, pair, read_toml
+from jaxdem.linalg.linear import SCENE_METHODS
+from jaxdem.models.checks import check_params, check_supports
+from jaxdem.models.spfc import SPFCParams, SPFCSystem, spfc_params, spfc_system
+from jaxdem.scene.law import Increments, proportional_path, read_increments, read_law
+from jaxdem.scene.schema import apply_dofs, check_keys, choice, flag, integer, number, pair, read_toml
+from jaxdem.solve import solve
+from jaxdem.solve.incremental import run_spfc
 
 _KEYS = {
     "": {"title", "model", "packing", "springs", "gravity", "eigenforces", "solver", "walls", "disks", "law",
@@ -164,15 +177,11 @@ class SPFCScene:
 
     def check(self) -> None:
         """Name bad stiffnesses and unheld bodies (before an incremental run)."""
-        from ..models.checks import check_params, check_supports
-
         check_params(self.system, self.params)
         check_supports(self.system, self.params)
 
     def solve(self):
         """Checked static solve of a linear scene (:func:`jaxdem.solve.solve`)."""
-        from ..solve import solve
-
         return solve(self.system, self.params, self.method)
 
     def path(self):
@@ -181,8 +190,6 @@ class SPFCScene:
 
     def run(self, path, state=None, u_start=None, peak_start=0.0, direction=None):
         """Run ``path`` (or a chunk of it) with the scene's law: :func:`~jaxdem.solve.incremental.run_spfc`."""
-        from ..solve.incremental import run_spfc
-
         return run_spfc(self.system, self.law, path, self.params.eigen, self.params.body_force, state=state,
                         u_start=u_start, peak_start=peak_start, direction=direction, **self.increments.options())
 

@@ -1,11 +1,15 @@
-"""Linear algebra and static solves: fixed-pattern sparse assembly, direct and Krylov
-backends with adjoint gradients, and the checked static front end."""
+"""Solves of the models' systems: the checked static front end, FHEM statics, periodic
+homogenisation, incremental paths with contact laws, sequentially linear and exact
+brittle strengths, and the AMG hierarchy of a system. The linear algebra they call is
+:mod:`jaxdem.linalg` (re-exported here: ``linear_solve``, ``SparsePattern``)."""
 
-from .linear import default_method, linear_solve
-from .sparse import SparsePattern, build_pattern
-from .static import StaticSolution, solve, solve_static
+from jaxdem.linalg.linear import default_method, linear_solve
+from jaxdem.linalg.sparse import SparsePattern, build_pattern
+from jaxdem.solve.amg_system import attach_amg, system_matrix
+from jaxdem.solve.homogenize import lattice_moduli, periodic_moduli
+from jaxdem.solve.static import StaticSolution, solve, solve_static
 
 __all__ = [
-    "SparsePattern", "StaticSolution", "build_pattern", "default_method", "linear_solve",
-    "solve", "solve_static",
+    "SparsePattern", "StaticSolution", "attach_amg", "build_pattern", "default_method", "lattice_moduli",
+    "linear_solve", "periodic_moduli", "solve", "solve_static", "system_matrix",
 ]

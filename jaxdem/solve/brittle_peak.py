@@ -31,7 +31,7 @@ Two halves:
   it happens in the cascade at that travel. The platen moves on only at a break above it,
   and the load it then reads, from the end of the cascade up to that break, is what
   a lab records; the peak is the largest of those. The search stops once the load at
-  the end of a cascade has fallen :data:`PAST_PEAK` below the peak.
+  the end of a cascade has fallen :data:`CASCADE_DROP` below the peak.
   The intact assembly ``K_0`` is factorised once (CHOLMOD, cached per spring set), every
   break adds the crack's two columns ``W = K_0^-1 U`` (two back-substitutions), and every
   state iteration solves the Woodbury system ``(I + D G) z = D j_0`` of the cracks
@@ -60,12 +60,19 @@ import jax.numpy as jnp
 import numpy as np
 import scipy.sparse as sp
 
-from ..contact.bond import RESIDUAL, check_law_values
-from . import cholesky
-from .static import constrained_solve, scaled_problem
+from jaxdem.contact.bond import RESIDUAL, check_law_values
+from jaxdem.errors import InvalidParameterError, SingularAssemblyError
+from jaxdem.linalg import cholesky
+from jaxdem.models.spfc import solver_units, spfc_params
+from jaxdem.solve.sequential import failure_multipliers
+from jaxdem.solve.static import constrained_solve, scaled_problem
 
 INTACT, OPEN, STICK, SLIP_POS, SLIP_NEG = 0, 1, 2, 3, 4  # contact states
-PAST_PEAK = 0.3  # the search stops once the load at the end of a cascade has fallen this fraction below its peak
+# The search stops once the load at the end of a cascade has fallen this fraction below its
+# peak. Deeper than a load path's PAST_PEAK (jaxdem.solve.incremental): a saw-tooth reads the
+# load only at cascade ends, so one short cascade can dip below the peak and a later one rise
+# above it; the main job's strengths are defined with this value.
+CASCADE_DROP = 0.3
 MAX_STATE_ITERATIONS = 30  # crack-state iterations per break
 
 
@@ -73,7 +80,7 @@ class PeakState(NamedTuple):
     """What :func:`search` found (host arrays): ``crack`` ``(nc,)`` the state of every
     contact at the peak (``INTACT``, ``OPEN``, ``STICK``, ``SLIP_POS``, ``SLIP_NEG``),
     ``bond`` the bond that reaches its limit there in ``mode`` (0 tension, 1 shear),
-    ``breaks`` the bonds broken before it; ``bracketed``: the load fell :data:`PAST_PEAK`
+    ``breaks`` the bonds broken before it; ``bracketed``: the load fell :data:`CASCADE_DROP`
     below the peak within ``max_breaks`` (else the peak is a lower bound); ``settled``:
     every crack-state iteration converged (else the search stopped at the first step whose
     states cycle, friction admitting no consistent state there, and the peak is that of
@@ -98,7 +105,7 @@ def _scaled_loading(system, k_ref, weights, prescribed, load):
     weights per DOF such that ``w . (J^T F_scaled)`` is the reading in user units."""
     L, dpb = system.length, system.dpb
     dof_scale = np.array([L, L, 1.0][:dpb])
-    force_unit = k_ref * L * np.array([1.0, 1.0, L][:dpb])
+    force_unit = k_ref * L * np.array([1.0, 1.0, L][:dpb])  # solver_units' force units at this k_ref
     free = np.asarray(system.free)
     u_p = np.where(free, 0.0, (np.asarray(prescribed) / dof_scale).reshape(-1))
     f = np.zeros(system.n_dof) if load is None else (np.asarray(load) / force_unit).reshape(-1)
@@ -151,8 +158,6 @@ def _factor(K):
             solver = cholesky.cholespy.CholeskySolverD(K.shape[0], coo.row.astype(np.int32), coo.col.astype(np.int32),
                                                        coo.data.astype(np.float64), cholesky.cholespy.MatrixType.COO)
         except ValueError as exc:
-            from ..errors import SingularAssemblyError
-
             raise SingularAssemblyError("the intact assembly is not positive definite: a mechanism (a disk or a "
                                         "cluster held by fewer bonds than it has degrees of freedom)") from exc
 
@@ -233,7 +238,7 @@ class _Capacitance:
 
 
 def search(system, kn, kt, tensile, cohesion, tan_phi, tan_phi_r, weights, prescribed, load=None,
-           breakable=None, residual: float = RESIDUAL, max_breaks: int = 400, past_peak: float = PAST_PEAK
+           breakable=None, residual: float = RESIDUAL, max_breaks: int = 400, past_peak: float = CASCADE_DROP
            ) -> PeakState:
     """The break sequence of the brittle assembly (module docstring) on the host.
 
@@ -261,8 +266,8 @@ def search(system, kn, kt, tensile, cohesion, tan_phi, tan_phi_r, weights, presc
     full = lambda v: np.broadcast_to(np.asarray(v, dtype=np.float64), (nc,)).copy()  # noqa: E731
     kn, kt, tensile, cohesion, tan_phi, mu = map(full, (kn, kt, tensile, cohesion, tan_phi, tan_phi_r))
     breakable = mask if breakable is None else np.asarray(breakable, dtype=bool) & mask
-    k_ref = kn[mask].mean()
-    force = k_ref * system.length  # scaled forces are F / force
+    k_ref, units = solver_units(kn, mask, system.length, system.dpb, xp=np)
+    force = units[0]  # scaled forces are F / force
     kn_s, kt_s = np.where(mask, kn / k_ref, 0.0), np.where(mask, kt / k_ref, 0.0)
     tensile_s, cohesion_s = tensile / force, cohesion / force
     u_p, f, w = _scaled_loading(system, k_ref, weights, prescribed, load)
@@ -324,11 +329,8 @@ def search(system, kn, kt, tensile, cohesion, tan_phi, tan_phi_r, weights, presc
         F = stiff * jumps
         F[B] = np.einsum("crs,cs->cr", contact_blocks(state[:k], kn_s[B], kt_s[B], mu[B], residual, np), jumps[B])
         reading = float(np.sum(rho * F))
-        N, Q = F[:, 0], F[:, 1]
         live = intact & breakable & (np.abs(F).max(axis=1) > round_off)
-        lam_t = np.where(live & (N > 0), tensile_s / np.where(N > 0, N, 1.0), np.inf)
-        demand = np.abs(Q) + N * tan_phi
-        lam_s = np.where(live & (demand > 0), cohesion_s / np.where(demand > 0, demand, 1.0), np.inf)
+        lam_t, lam_s = failure_multipliers(F, tensile_s, cohesion_s, tan_phi, live, xp=np)
         lam = np.minimum(lam_t, lam_s)
         bond = int(np.argmin(lam))
         if not np.isfinite(lam[bond]) or k == max_breaks:
@@ -356,8 +358,6 @@ def search(system, kn, kt, tensile, cohesion, tan_phi, tan_phi_r, weights, presc
         capacitance.grow(G[: 2 * k + 2, : 2 * k + 2],
                          _change(state[k: k + 1], kn_s[[bond]], kt_s[[bond]], mu[[bond]], residual)[0])
     if best[1] is None:
-        from ..errors import InvalidParameterError
-
         raise InvalidParameterError("no bond of the assembly reaches a limit under this loading (a rigid motion, "
                                     "or no breakable bond)")
     crack, bond, mode, breaks = best[1]
@@ -383,8 +383,6 @@ def peak_solution(system, kn, kt, mu, crack, prescribed, load=None, residual: fl
     ``crack`` under the unit loading: one sparse solve with the 2x2 contact stiffnesses of
     :func:`contact_blocks`. ``symmetric``: whether no crack slips (then CHOLMOD may solve
     it; otherwise KLU, the slip coupling being non-symmetric)."""
-    from ..models.spfc import spfc_params
-
     # the solver's units and the scaled unit loading (its diagonal assembly is unused: XLA drops it)
     k_ref, _, _, f, u_presc = scaled_problem(system, spfc_params(system, kn, kt, load=load, prescribed=prescribed))
     K = contact_blocks(crack, kn, kt, mu, residual) * system.mask[:, None, None]

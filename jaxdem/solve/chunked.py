@@ -22,8 +22,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ..contact.bond import ContactState
-from .incremental import IncrementalResult, LoadPath
+from jaxdem.contact.bond import ContactState
+from jaxdem.solve.incremental import IncrementalResult, LoadPath
 
 FIELDS = ("U", "force", "reaction", "intact", "converged", "iterations", "residual")  # per increment
 

@@ -13,8 +13,9 @@ import equinox as eqx
 import jax.numpy as jnp
 from jaxtyping import Array, Float
 
-from ..elements import SYMMETRIC
-from .static import RESIDUAL_TOL, checked_run, constrained_solve
+from jaxdem.elements import SYMMETRIC
+from jaxdem.models.checks import check_fhem_supports
+from jaxdem.solve.static import RESIDUAL_TOL, checked_run, constrained_solve
 
 
 class FHEMSolution(eqx.Module):
@@ -64,8 +65,6 @@ def solve_fhem(system, params, method: str = "auto") -> FHEMSolution:
     singular factorisation, non-finite values or a residual above
     ``RESIDUAL_TOL``), e.g. a mechanism between cells with ``kt_ratio = 0``.
     """
-    from ..models.checks import check_fhem_supports
-
     check_fhem_supports(system)
     cause = "the assembly is singular: a mechanism between cells (kt_ratio = 0?) or too few prescribed DOFs"
     return checked_run(lambda: solve_fhem_jit(system, params, method), RESIDUAL_TOL[system.dtype], cause)

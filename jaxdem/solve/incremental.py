@@ -45,18 +45,22 @@ FHEM in units of ``a`` and ``E``, as the linear solves do.
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Bool, Float, Int
 
-from ..contact.bond import BondParams, ContactState, bond_law, intact_fraction
-from ..errors import InvalidParameterError
-from .linear import linear_solve
-from .sparse import SparsePattern
-from .static import constrained_solve, reduce_to_free
+from jaxdem.contact.bond import BondParams, ContactState, bond_law, intact_fraction
+from jaxdem.errors import InvalidParameterError
+from jaxdem.linalg.linear import linear_solve
+from jaxdem.linalg.sparse import SparsePattern
+from jaxdem.models.spfc import solver_units
+from jaxdem.solve.static import constrained_solve, reduce_to_free
 
+PAST_PEAK = 0.2  # a strength test's peak counts once its load has fallen this fraction below it
 LINE_SEARCH = 2.0 ** -np.arange(8.0)  # step lengths tried by Newton's line search
 FIRST_ATTEMPT = 12  # Newton iterations before the secant fallback takes over
 MAX_INCREMENT = 0.1  # largest free-DOF change per increment (mean radii, radians): beyond it, a collapse
@@ -102,8 +106,7 @@ def spfc_contact_model(system, law: BondParams, eigen=None, body_force=None):
     ``body_force`` (weight per area, as in SPFC) act in every increment."""
     if system.dtype != jnp.float64:
         raise InvalidParameterError("incremental runs are float64 only (the KLU backend)")
-    k_ref = jnp.sum(law.kn * system.mask) / jnp.maximum(jnp.sum(system.mask), 1.0)
-    per_body = k_ref * system.length * jnp.array([1.0, 1.0, system.length][: system.dpb])
+    k_ref, per_body = solver_units(law.kn, system.mask, system.length, system.dpb)
     force_unit = jnp.tile(per_body, system.n_bodies)
     f_const = jnp.zeros(system.n_dof)
     if body_force is not None:
@@ -167,16 +170,12 @@ class IncrementalResult(eqx.Module):
     def peak_reaction(self, *index) -> float:
         """Largest ``|reaction[index]|`` (a sum when ``index`` selects several DOFs)
         over the converged increments (host)."""
-        import numpy as np
-
         r = np.asarray(self.reaction)[(slice(None),) + index].reshape(self.reaction.shape[0], -1).sum(axis=1)
         r = np.abs(r)[np.asarray(self.converged)]
         return float(r.max()) if r.size else 0.0
 
     def failed_at(self) -> int:
         """The first increment that lost equilibrium, ``-1`` if none (host)."""
-        import numpy as np
-
         bad = np.flatnonzero(~np.asarray(self.converged))
         return int(bad[0]) if bad.size else -1
 
@@ -285,15 +284,29 @@ def _newton_with_fallback(model, tol, max_iter, u0, state, law, f, linear="direc
     def fallback(_):
         across, _, n_secant, _ = _secant(model, tol, 10 * max_iter, 1.0, u0, state, law, f, linear)
         u2, res2, n_newton = _newton(model, tol, max_iter, across, state, law, f, linear)
-        return _relaxed(model, tol, max_iter, relax, u0, state, law, f, linear, u2, res2, it + n_secant + n_newton)
+        return _relaxed(Increment(model, u0, state, law, f), (u2, res2, it + n_secant + n_newton), tol=tol,
+                        max_iter=max_iter, relax=relax, linear=linear)
 
     return jax.lax.cond(res <= tol, lambda _: (u, res, it, state.kappa), fallback, None)
 
 
-def _relaxed(model, tol, max_iter, relax, u0, state, law, f, linear, u, res, it):
-    """``(u, res, it, kappa)``: as given, on the start's damage, where they converged or
-    ``relax = 0``; else dynamic relaxation from ``u0`` (:func:`_relax`) and a Newton polish
-    on the damage it reached."""
+class Increment(NamedTuple):
+    """One increment's problem: the ``model``, the predictor ``u0`` (prescribed entries set),
+    the history ``state`` at its start, the scaled ``law`` and the scaled loads ``f``."""
+
+    model: ContactModel
+    u0: Float[Array, " ndof"]
+    state: ContactState
+    law: BondParams
+    f: Float[Array, " ndof"]
+
+
+def _relaxed(increment: Increment, attempt, *, tol, max_iter, relax, linear):
+    """``(u, res, it, kappa)``: the ``attempt`` ``(u, res, it)``, on the start's damage, where
+    it converged or ``relax = 0``; else dynamic relaxation from the predictor
+    (:func:`_relax`) and a Newton polish on the damage it reached."""
+    model, u0, state, law, f = increment
+    u, res, it = attempt
     if not relax:
         return u, res, it, state.kappa
 
@@ -441,7 +454,7 @@ def _secant(model, tol, max_iter, omega, u0, state, law, f, linear="direct"):
     return u, res, it, ContactState(kappa, state.slip)
 
 
-def run_increments(model: ContactModel, law: BondParams, path: LoadPath, solver: str = "newton",
+def run_increments(model: ContactModel, law: BondParams, path: LoadPath, *, solver: str = "newton",
                    tol: float = 1e-10, max_iter: int = 50, omega: float = 1.0,
                    state: ContactState | None = None, stop_after_drop: float | None = None,
                    u_start=None, peak_start=0.0, direction=None, linear: str = "direct",
@@ -494,32 +507,36 @@ def run_increments(model: ContactModel, law: BondParams, path: LoadPath, solver:
     state = ContactState.fresh(nc) if state is None else state
     state = ContactState(state.kappa, state.slip / model.length_unit)
     newton = _increment(tol, max_iter, linear, relax)
+    # the support load that stop_after_drop follows: along the prescribed motion
+    direction = jnp.where(model.free, 0.0, (path.prescribed[-1] - path.prescribed[0]).reshape(-1)
+                          if direction is None else jnp.asarray(direction).reshape(-1))
+    moving = jnp.linalg.norm(direction) > 0
+    direction = direction / jnp.where(moving, jnp.linalg.norm(direction), 1.0)
+
+    def solve(u0, st, f):
+        """One increment's equilibrium from the predictor ``u0``: ``(u, residual, iterations, history during)``."""
+        if solver == "newton":
+            u1, res, it, reached = newton((model, u0, st, law, f))
+            return u1, res, jnp.asarray(it, jnp.int32), _on_reached(jax.lax.stop_gradient(reached), st)
+        # springs cut during the iterations stay cut
+        u1, res, it, during = jax.lax.stop_gradient(_secant(model, tol, 10 * max_iter, omega, u0, st, law, f, linear))
+        if relax:  # where the secant iteration cycles, dynamic relaxation from the predictor
+            def relaxation():
+                u2, res2, n, kappa = jax.lax.stop_gradient(_relax(model, tol, relax, u0, st, law, f))
+                return u2, res2, it + n, ContactState(kappa, st.slip)
+
+            u1, res, it, during = jax.lax.cond(res <= tol, lambda: (u1, res, it, during), relaxation)
+        return u1, res, jnp.asarray(it, jnp.int32), during
+
+    def after_failure(u0, st, f):  # equilibrium was lost: later increments are not attempted
+        return u0, jnp.asarray(jnp.inf, u0.dtype), jnp.asarray(0, jnp.int32), st
 
     def step(carry, x):
         u, st, ok_so_far, peak = carry
         load, presc = x
         f = load.reshape(-1) / model.force_unit + model.f_const
         u0 = _predict(model, u, st, law, f, jnp.where(model.free, u, presc.reshape(-1) / model.dof_unit), linear)
-
-        def solve(u0):
-            if solver == "newton":
-                u1, res, it, reached = newton((model, u0, st, law, f))
-                return u1, res, jnp.asarray(it, jnp.int32), _on_reached(jax.lax.stop_gradient(reached), st)
-            # springs cut during the iterations stay cut
-            u1, res, it, during = jax.lax.stop_gradient(_secant(model, tol, 10 * max_iter, omega, u0, st, law, f,
-                                                                linear))
-            if relax:  # where the secant iteration cycles, dynamic relaxation from the predictor
-                def relaxation():
-                    u2, res2, n, kappa = jax.lax.stop_gradient(_relax(model, tol, relax, u0, st, law, f))
-                    return u2, res2, it + n, ContactState(kappa, st.slip)
-
-                u1, res, it, during = jax.lax.cond(res <= tol, lambda: (u1, res, it, during), relaxation)
-            return u1, res, jnp.asarray(it, jnp.int32), during
-
-        def after_failure(u0):  # equilibrium was lost: later increments are not attempted
-            return u0, jnp.asarray(jnp.inf, u0.dtype), jnp.asarray(0, jnp.int32), st
-
-        u1, res, it, during = jax.lax.cond(ok_so_far, solve, after_failure, u0)
+        u1, res, it, during = jax.lax.cond(ok_so_far, solve, after_failure, u0, st, f)
         # a runaway increment (held only by the residual stiffness of cut springs) leaves
         # the small-displacement theory: the assembly has collapsed
         held = (True if max_increment is None
@@ -540,11 +557,6 @@ def run_increments(model: ContactModel, law: BondParams, path: LoadPath, solver:
         peak = jnp.maximum(peak, load)
         return (u_out, st_out, ok & (load >= (1.0 - stop_after_drop) * peak), peak), out
 
-    # the support load that stop_after_drop follows: along the prescribed motion
-    direction = jnp.where(model.free, 0.0, (path.prescribed[-1] - path.prescribed[0]).reshape(-1)
-                          if direction is None else jnp.asarray(direction).reshape(-1))
-    moving = jnp.linalg.norm(direction) > 0
-    direction = direction / jnp.where(moving, jnp.linalg.norm(direction), 1.0)
     u_start = jnp.zeros(model.n_dof) if u_start is None else jnp.asarray(u_start).reshape(-1) / model.dof_unit
     (_, final, _, _), (U, F, reaction, intact, ok, it, res) = jax.lax.scan(
         step, (u_start, state, jnp.array(True), jnp.asarray(peak_start, u_start.dtype)), (path.load, path.prescribed))

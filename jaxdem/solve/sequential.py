@@ -47,8 +47,10 @@ import jax
 import jax.numpy as jnp
 from jaxtyping import Array, Bool, Float, Int
 
-from .linear import linear_solve
-from .static import StaticSolution, constrained_solve, reduce_to_free, scaled_problem, solve_static
+from jaxdem.contact.bond import check_law_values
+from jaxdem.linalg.linear import linear_solve
+from jaxdem.models.spfc import spfc_params
+from jaxdem.solve.static import StaticSolution, constrained_solve, reduce_to_free, scaled_problem, solve_static
 
 MAX_ACTIVE_SET = 30  # closed-set iterations per break
 
@@ -78,20 +80,22 @@ class SequentialResult(eqx.Module):
         return jnp.argmax(self.load)
 
     @property
-    def first_crack(self):
+    def first_break_load(self):
+        """The load reading at the first break."""
         return self.load[0]
 
 
-def failure_multipliers(force, tensile, cohesion, tan_phi, intact):
+def failure_multipliers(force, tensile, cohesion, tan_phi, intact, xp=jnp):
     """Per bond, the load multiplier that brings ``force`` ``(nc, 2)`` (``N, Q`` under the
     unit loading) to the tensile and to the shear limit (``inf`` where it never does, or
-    the bond is not ``intact``)."""
+    the bond is not ``intact``): the brittle bond law's failure rule, for JAX (``xp=jnp``)
+    and for the host searches (``xp=numpy``)."""
     N, Q = force[:, 0], force[:, 1]
     in_tension = intact & (N > 0)
-    lam_t = jnp.where(in_tension, tensile / jnp.where(in_tension, N, 1.0), jnp.inf)
-    demand = jnp.abs(Q) + N * tan_phi
+    lam_t = xp.where(in_tension, tensile / xp.where(in_tension, N, 1.0), xp.inf)
+    demand = xp.abs(Q) + N * tan_phi
     shears = intact & (demand > 0)
-    lam_s = jnp.where(shears, cohesion / jnp.where(shears, demand, 1.0), jnp.inf)
+    lam_s = xp.where(shears, cohesion / xp.where(shears, demand, 1.0), xp.inf)
     return lam_t, lam_s
 
 
@@ -106,7 +110,7 @@ def sequentially_linear(system, kn, kt, tensile, cohesion, tan_phi, reading, ste
     - `system`: an :class:`~jaxdem.models.SPFCSystem`.
     - `kn`, `kt`: spring stiffnesses, scalars or ``(nc,)``.
     - `tensile`, `cohesion`, `tan_phi`: bond strengths ``N+``, ``c`` and friction, scalars
-      or ``(nc,)`` (a random field of :mod:`jaxdem.random_fields`).
+      or ``(nc,)`` (a random field of :mod:`jaxdem.stochastic.fields`).
     - `reading`: ``StaticSolution -> scalar`` under the unit loading: the load a lab would
       read (a platen's reaction); it is scaled with each break's multiplier.
     - `steps`: number of breaks (static); choose it past the peak (``peak_step < steps - 1``).
@@ -121,9 +125,6 @@ def sequentially_linear(system, kn, kt, tensile, cohesion, tan_phi, reading, ste
     **Returns:** a :class:`SequentialResult`. Concrete non-finite or negative parameters
     raise :class:`~jaxdem.errors.InvalidParameterError`.
     """
-    from ..contact.bond import check_law_values
-    from ..models.spfc import spfc_params
-
     check_law_values(kn=kn, kt=kt, tensile=tensile, cohesion=cohesion, tan_phi=tan_phi, residual=residual)
     if update not in ("low_rank", "refactor"):
         raise ValueError(f"unknown update {update!r}; use 'low_rank' or 'refactor'")
@@ -159,8 +160,6 @@ def flexibility_matrix(system, kn, kt, method: str = "auto"):
     scaled units of the low-rank update (``n_dof^2`` floats: 330 MB for 2 000 disks).
     Computed once per specimen and passed to every :func:`sequentially_linear` run, it
     turns each break's two back-substitutions into a gather of the bond's columns."""
-    from ..models.spfc import spfc_params
-
     values = scaled_problem(system, spfc_params(system, kn, kt)).values
     reduced = reduce_to_free(system.pattern, values, system.free)
     return _solve_columns(system, reduced, jnp.eye(system.n_dof, dtype=system.dtype), method)

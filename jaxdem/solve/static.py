@@ -18,7 +18,7 @@ solving and turns a failed solve into :class:`SingularAssemblyError`.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, NamedTuple
+from typing import NamedTuple
 
 import equinox as eqx
 import jax
@@ -26,11 +26,10 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Float
 
-from ..errors import SingularAssemblyError
-from .linear import default_method, linear_solve
-
-if TYPE_CHECKING:  # the model layer imports this package's sparse pattern
-    from ..models.spfc import SPFCParams, SPFCSystem
+from jaxdem.errors import SingularAssemblyError, is_traced
+from jaxdem.linalg.linear import default_method, linear_solve
+from jaxdem.models.checks import check_params, check_supports
+from jaxdem.models.spfc import SPFCParams, SPFCSystem, solver_units
 
 # relative equilibrium residual above which :func:`solve` refuses the answer, per dtype
 RESIDUAL_TOL = {"float64": 1e-8, "float32": 1e-3}
@@ -55,10 +54,23 @@ class StaticSolution(eqx.Module):
 
 def reduce_to_free(pattern, values, free, shift=0.0):
     """The free-free block of ``K`` in the fixed pattern: prescribed rows and columns are
-    zeroed and get a unit pivot; ``shift`` is added to the free diagonal."""
-    keep = free[pattern.rows] & free[pattern.cols]
-    pivot = jnp.zeros_like(values).at[pattern.diag].set(jnp.where(free, shift, 1.0))
-    return jnp.where(keep, values, 0.0) + pivot
+    zeroed and get a unit pivot; ``shift`` is added to the free diagonal.
+
+    Where the pattern and ``free`` are concrete (a system closed over by a jitted
+    function), the masks are index work on the host, done here with NumPy: traced, a
+    gather of constants by constants is folded by XLA at compile time, element by element
+    (seconds at 10^6 DOF)."""
+    if is_traced(free, pattern.rows, pattern.cols, pattern.diag):
+        keep = free[pattern.rows] & free[pattern.cols]
+        pivot = jnp.zeros_like(values).at[pattern.diag].set(jnp.where(free, shift, 1.0))
+        return jnp.where(keep, values, 0.0) + pivot
+    free, rows, cols, diag = (np.asarray(a) for a in (free, pattern.rows, pattern.cols, pattern.diag))
+    keep = free[rows] & free[cols]
+    free_diag = np.zeros(values.shape, dtype=bool)
+    free_diag[diag[free]] = True
+    unit = np.zeros(values.shape, dtype=values.dtype)
+    unit[diag[~free]] = 1.0
+    return jnp.where(keep, values, 0.0) + jnp.where(free_diag, shift, 0.0) + unit
 
 
 def constrained_solve(pattern, values, load, free, u_presc, method="auto", maxiter=None, symmetric=True):
@@ -89,9 +101,7 @@ class ScaledProblem(NamedTuple):
 
 def scaled_problem(system: SPFCSystem, params: SPFCParams) -> ScaledProblem:
     """Assemble the scaled problem that :func:`solve_static` solves."""
-    mask = system.mask
-    k_ref = jnp.sum(params.kn * mask) / jnp.maximum(jnp.sum(mask), 1.0)
-    force_unit = k_ref * system.length * jnp.array([1.0, 1.0, system.length][: system.dpb], dtype=system.dtype)
+    k_ref, force_unit = solver_units(params.kn, system.mask, system.length, system.dpb)
     values = system.pattern.assemble(system.stiffness_blocks(jnp.stack([params.kn, params.kt], axis=1) / k_ref))
     load = system.external_forces(params) / force_unit
     if params.eigen is not None:
@@ -140,8 +150,6 @@ def solve(
     held, and :class:`~jaxdem.errors.SingularAssemblyError` when the solve returns
     non-finite values or a residual above ``RESIDUAL_TOL`` (of its dtype).
     """
-    from ..models.checks import check_params, check_supports
-
     check_params(system, params)
     check_supports(system, params)
     cause = (

@@ -17,12 +17,15 @@
 
 from __future__ import annotations
 
+import jax.numpy as jnp
 import numpy as np
 
-from ..geometry import detect_contacts, triangular_packing
-from ..geometry.honeycomb import honeycomb_rectangle
-from ..models.fhem import edge_nodes, fhem_params, fhem_system, traction_loads
-from ..models.spfc import spfc_params, spfc_system
+from jaxdem.contact.bond import bond_params
+from jaxdem.geometry import detect_contacts, triangular_packing
+from jaxdem.geometry.honeycomb import honeycomb_rectangle
+from jaxdem.models.fhem import edge_nodes, fhem_params, fhem_system, traction_loads
+from jaxdem.models.spfc import spfc_params, spfc_system
+from jaxdem.solve.incremental import LoadPath
 
 STRAIN = np.array([[1e-3, 2e-4], [2e-4, -4e-4]])  # eps of the affine block (symmetric)
 
@@ -32,8 +35,6 @@ def affine_block(n: int, radius: float = 1.0, kn: float = 1.0, kt: float = 0.5, 
     """``(system, params, error)`` of an ``n x n`` affine lattice block (module docstring);
     ``error(U)`` is the error of the interior disks: displacements relative to the
     largest ``|eps x|``, rotations relative to the largest strain component."""
-    import jax.numpy as jnp
-
     packing = triangular_packing(n, n, radius)
     topo = detect_contacts(packing, [], contact_tol=1e-6)
     x = packing.x - packing.x.mean(axis=0)
@@ -107,10 +108,6 @@ def bonded_chain(strengths, steps: int, width: float = 0.0, kn: float = 1.0):
     increments; bond ``k``
     has tensile strength ``strengths[k]`` and no cohesive limit in play. ``exact`` is
     the hard-law strength ``min(strengths)``."""
-    import jax.numpy as jnp
-
-    from ..contact.bond import bond_params
-    from ..solve.incremental import LoadPath
 
     strengths = np.asarray(strengths, dtype=np.float64)
     packing = triangular_packing(len(strengths) + 1, 1, 1.0)

@@ -20,11 +20,11 @@ import time
 import jax
 import numpy as np
 
-from ..solve.cholesky import clear_cache
-from ..solve.fhem_static import solve_fhem_jit
-from ..solve.incremental import run_spfc
-from ..solve.static import solve_static_jit
-from .cases import affine_block, bonded_chain, gravity_column
+from jaxdem.linalg.cholesky import clear_cache
+from jaxdem.solve.fhem_static import solve_fhem_jit
+from jaxdem.solve.incremental import run_spfc
+from jaxdem.solve.static import solve_static_jit
+from jaxdem.studies.cases import affine_block, bonded_chain, gravity_column
 
 
 def timed(fn, repeat: int = 3, clear=clear_cache):

@@ -21,9 +21,20 @@ from __future__ import annotations
 import math
 from dataclasses import asdict, dataclass
 
+import equinox as eqx
+import jax.numpy as jnp
 import numpy as np
 
-from ..errors import JaxdemError
+from jaxdem.contact.bond import ContactState, bond_params
+from jaxdem.errors import JaxdemError
+from jaxdem.geometry import Packing, detect_contacts, platen, triangular_packing
+from jaxdem.geometry.honeycomb import honeycomb_rectangle
+from jaxdem.models.fhem import fhem_params, fhem_system
+from jaxdem.models.spfc import spfc_params, spfc_system
+from jaxdem.solve import solve
+from jaxdem.solve.fhem_static import solve_fhem
+from jaxdem.solve.incremental import LoadPath, run_spfc
+from jaxdem.studies.cases import affine_block, tension_block
 
 PASS = ("within tolerance", "named error")
 
@@ -66,9 +77,6 @@ def evaluate(study, case, dtype, tolerance, fn) -> Cell:
 
 
 def _fhem_block(element="vem", dtype="float64", **kw):
-    from ..solve.fhem_static import solve_fhem
-    from .cases import tension_block
-
     def run():
         system, params, errors = tension_block(element, dtype=dtype, **kw)
         return max(abs(e) for e in errors(solve_fhem(system, params).displacement))
@@ -77,9 +85,6 @@ def _fhem_block(element="vem", dtype="float64", **kw):
 
 
 def _spfc_block(n=8, dtype="float64", method="auto", **kw):
-    from ..solve import solve
-    from .cases import affine_block
-
     def run():
         system, params, error = affine_block(n, dtype=dtype, **kw)
         return error(solve(system, params, method).displacement)
@@ -144,11 +149,6 @@ def _broken_block(sign: float):
     the start (hard law, one increment): broken contacts still carry compression and
     keep the residual tension stiffness, so the affine field stays exact."""
     def run():
-        import jax.numpy as jnp
-
-        from ..contact.bond import ContactState, bond_params
-        from ..solve.incremental import LoadPath, run_spfc
-        from .cases import affine_block
 
         strain = sign * 1e-3 * np.eye(2)
         system, params, error = affine_block(8, strain=strain)
@@ -172,10 +172,6 @@ def broken_bonds(full: bool) -> list[Cell]:
 
 def _stiffness(kt_ratio=None, contrast=None):
     def run():
-        import equinox as eqx
-
-        from ..solve import solve
-        from .cases import affine_block
 
         system, params, error = affine_block(8)
         if kt_ratio is not None:
@@ -204,11 +200,6 @@ def stiffness(full: bool) -> list[Cell]:
 
 def _bad_spfc(kind: str):
     def run():
-        import equinox as eqx
-
-        from ..geometry import Packing, detect_contacts, platen, triangular_packing
-        from ..models.spfc import spfc_params, spfc_system
-        from ..solve import solve
 
         packing = triangular_packing(4, 3, 1.0)
         if kind in ("two bodies, one held", "floating disk", "overlap"):
@@ -233,10 +224,6 @@ def _bad_spfc(kind: str):
 
 def _bad_fhem(kind: str):
     def run():
-        from ..geometry.honeycomb import honeycomb_rectangle
-        from ..models.fhem import fhem_params, fhem_system
-        from ..solve.fhem_static import solve_fhem
-
         mesh = honeycomb_rectangle(3, 3, 1.0)
         fixed = np.zeros((mesh.edge_cell.size, 2), bool)
         fixed[mesh.external[mesh.face == "bottom"][0]] = True  # one node: the block can rotate about it

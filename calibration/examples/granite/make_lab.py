@@ -1,5 +1,5 @@
 """Regenerate ``tunnel_gauges.csv``: the gauge record of the scaled tunnel model
-(``calibration.scaled_model``) computed by the FHEM (hybrid-Trefftz cells, 16 per opening radius,
+(``calibration.lab.scaled_model``) computed by the FHEM (hybrid-Trefftz cells, 16 per opening radius,
 plane stress) from the granite's E and nu in ``lab.toml``. Run from the repository root:
 ``python calibration/examples/granite/make_lab.py``."""
 
@@ -8,8 +8,8 @@ from pathlib import Path
 
 import numpy as np
 
-from calibration.labdata import UNITS
-from calibration.scaled_model import GAUGES, Tunnel, fhem_gauges
+from calibration.fitting.labdata import UNITS
+from calibration.lab.scaled_model import GAUGES, Tunnel, fhem_gauges
 
 HERE = Path(__file__).parent
 TUNNEL = Tunnel(width=0.3, radius=0.05, squeeze=1e-4, steps=4, thickness=1.0)

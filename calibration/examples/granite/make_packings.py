@@ -1,6 +1,6 @@
 """Rebuild the shipped specimens in ``packings/``: every periodic cell, UCS rectangle,
-Brazilian disc and scaled-model twin that the main job (``calibration.main_job``, its full
-and small materials) and the RVE study (``calibration.rve``) use. Run from the repository
+Brazilian disc and scaled-model twin that the main job (``calibration.jobs.main_job``, its full
+and small materials) and the RVE study (``calibration.studies.rve``) use. Run from the repository
 root: ``python calibration/examples/granite/make_packings.py [--rebuild]`` (by default
 only the files not shipped yet).
 
@@ -11,10 +11,10 @@ statistics."""
 
 from pathlib import Path
 
-from calibration.main_job import SMALL, Material
-from calibration.material import PACKINGS, specimen, specimen_file
-from calibration.rve import CELL_SIZES, STRENGTH_SIZES
-from calibration.scaled_model import twin_disks
+from calibration.jobs.main_job import SMALL, Material
+from calibration.lab.material import PACKINGS, specimen, specimen_file
+from calibration.lab.scaled_model import twin_disks
+from calibration.studies.rve import CELL_SIZES, STRENGTH_SIZES
 
 
 def wanted():

@@ -1,0 +1,104 @@
+"""The bonded-disk material of the main job and its specimens, shipped as data.
+
+One material is one packing procedure (:mod:`jaxdem.geometry.specimens`: a periodic
+random packing of disks with uniform radii ``1 +- 0.3``, jammed at area fraction
+``fraction``, cut by disk centres, bonds across gaps up to ``bond_gap`` mean radii) and
+one set of bond values. The periodic cell (E, nu), the UCS rectangle, the Brazilian disc
+and the scaled-model twin are all cut from packings made that way, so they share the
+interior coordination and density (``report.md`` shows them side by side).
+
+Random packings are chaotic in round-off: a rebuild on another CPU is another sample.
+So the specimens that the main job and its tests use are shipped in
+``calibration/examples/granite/packings/`` (``make_packings.py`` there rebuilds them),
+each with the recipe it was made from; :func:`specimen` loads the shipped file whose
+recipe matches, and builds (and says so) only what is not shipped.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import jaxdem as jd
+from jaxdem.geometry import cell_specimen, disc_specimen, load_specimen, rectangle_specimen, tunnel_specimen
+
+GRANITE = Path(__file__).parents[1] / "examples" / "granite"
+LAB = GRANITE / "lab.toml"  # the shipped lab file of Lac du Bonnet granite
+PACKINGS = GRANITE / "packings"
+RATIO_SCAN = (0.1, 0.3, 1.0)  # N+ / c tried for the start of the strength fit
+MAIN_JOB_LAW = (9.2424e10, 3.2019e10, 1.9862e5, 4.5384e5, 0.5)  # k_n, k_t (N/m), N+, c (N), tan phi: the main
+# job's fitted springs and bonds (reports/main_job/result.json; tan phi its fixed friction), the benchmarks' law
+
+
+def specimen(kind: str, n: int, seed: int, bond_gap: float, fraction: float, folder: Path = PACKINGS,
+             **shape) -> tuple[jd.geometry.Specimen, str]:
+    """``(specimen, origin)``: the ``kind`` specimen (``"cell"``, ``"rectangle"``,
+    ``"disc"``, ``"tunnel"``; ``shape``: the builder's other arguments) of ``n`` disks and ``seed``, in
+    mean radii. ``origin`` is ``"shipped"`` when ``folder`` holds it with the same recipe,
+    else ``"built"`` (a new sample on this CPU)."""
+    builders = {"cell": cell_specimen, "rectangle": rectangle_specimen, "disc": disc_specimen,
+                "tunnel": tunnel_specimen}
+    if kind not in builders:
+        raise ValueError(f"unknown specimen kind {kind!r}; use one of {sorted(builders)}")
+    path = Path(folder) / specimen_file(kind, n, seed, bond_gap, fraction)
+    if path.exists():
+        shipped = load_specimen(path)
+        wanted = dict(shipped.recipe, n=n, seed=seed, bond_gap=bond_gap, fraction=fraction, **shape)
+        if shipped.recipe == wanted:
+            return shipped, "shipped"
+    return builders[kind](n, bond_gap=bond_gap, seed=seed, fraction=fraction, **shape), "built"
+
+
+def specimen_file(kind, n, seed, bond_gap, fraction) -> str:
+    """The file name of a shipped specimen."""
+    return f"{kind}-n{n}-gap{bond_gap:g}-phi{fraction:g}-seed{seed}.npz"
+
+
+@dataclass(frozen=True)
+class Material:
+    """The bonded-disk material (module docstring): disks of ``mean_radius`` (m), bonds
+    across gaps up to ``bond_gap`` mean radii, friction ``tan_phi`` (of the bonds' Mohr-Coulomb
+    line and of closed cracks); ``cell``, ``specimen`` and ``disc`` are the disk counts of the
+    periodic cell and of the UCS rectangle (height 2 widths) and Brazilian disc, ``seeds``
+    the packings of the strength ensembles (UCS and BTS are matched in the mean over
+    them); ``ratios``: the ``N+ / c`` scanned for the start of the strength fit;
+    ``twins``: the mean disk radii (m) of the scaled model's twins, coarsest first, and
+    ``twin_seeds`` their packings (more than ``seeds``: a twin's invert and convergence
+    scatter by 12-14 % between packings, so 16 give a 3-4 % standard error)."""
+
+    mean_radius: float = 5e-3
+    bond_gap: float = 0.15
+    tan_phi: float = 0.5
+    fraction: float = 0.82
+    cell: int = 3000
+    specimen: int = 1000
+    disc: int = 1000
+    seeds: tuple = tuple(range(8))
+    ratios: tuple = RATIO_SCAN
+    twins: tuple = (5e-3, 3.5e-3, 2.5e-3)
+    twin_seeds: tuple = tuple(range(16))
+
+    def periodic_cell(self, seed: int | None = None, reach: float | None = None, n: int | None = None):
+        """``(topology, origin)``: the contact topology of the periodic cell of ``n`` disks
+        (default :attr:`cell`; mean radius 1; the moduli are scale-free), of the first seed
+        unless ``seed`` is given, bonded across gaps up to ``reach`` mean radii (default
+        :attr:`bond_gap`: the cut's own bonds)."""
+        cell, origin = specimen("cell", n or self.cell, self.seeds[0] if seed is None else seed, self.bond_gap,
+                                self.fraction)
+        reach = self.bond_gap if reach is None else reach
+        return jd.detect_contacts(cell.packing, cell=cell.cell, contact_tol=reach), origin
+
+    def strength_specimens(self, kind: str, n: int | None = None, seeds=None):
+        """``(specimens, origins)``: the UCS rectangles (``kind = "rectangle"``) or Brazilian
+        discs (``"disc"``) of every seed, in m."""
+        n = n or (self.specimen if kind == "rectangle" else self.disc)
+        made = [specimen(kind, n, seed, self.bond_gap, self.fraction) for seed in (seeds or self.seeds)]
+        return [s.scaled(self.mean_radius) for s, _ in made], [o for _, o in made]
+
+
+def specimen_statistics(material: Material, specimens: dict) -> dict:
+    """``{name: packing_statistics}`` of the named specimens (``Specimen``s; the interior
+    from :meth:`~jaxdem.geometry.Specimen.interior`)."""
+    return {name: jd.geometry.packing_statistics(s.packing, material.bond_gap, cell=s.cell, interior=s.interior())
+            for name, s in specimens.items()}
+

@@ -1,0 +1,137 @@
+"""A scaled model of a tunnel, built twice: as an FHEM continuum (the "lab": it needs only
+the rock's E and nu) and as a bonded SPFC packing (the model whose springs are calibrated).
+
+The model is a square block of side ``width`` (a slice of ``thickness``, plane stress)
+with a circular opening of ``radius`` at its centre, squeezed between rigid platens
+glued to its faces: the bottom held, the top moved down in equal steps to ``squeeze``.
+Gauges (:data:`GAUGES`), as a tunnel is monitored: the vertical displacement of the
+opening's crown and invert, the horizontal convergence of its sidewalls (the change of
+their distance, positive when the opening widens) and the top platen's load cell
+(compression positive). Lengths in m, forces in N.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import jax.numpy as jnp
+import numpy as np
+
+import jaxdem as jd
+from calibration.lab.material import specimen
+from calibration.lab.virtual_lab import platen_system
+from jaxdem.geometry.honeycomb import honeycomb_mesh
+from jaxdem.models.checks import check_supports
+from jaxdem.models.fhem import fhem_params, fhem_system
+from jaxdem.solve.fhem_static import solve_fhem
+from jaxdem.solve.static import solve_static
+
+GAUGES = ("crown_uy", "invert_uy", "convergence", "load")
+GAUGE_DISKS = 3
+
+
+@dataclass(frozen=True)
+class Tunnel:
+    """Geometry and loading of the scaled model (module docstring)."""
+
+    width: float = 0.3
+    radius: float = 0.05
+    squeeze: float = 1e-4
+    steps: int = 4
+    thickness: float = 1.0
+
+    @property
+    def centre(self) -> np.ndarray:
+        return np.full(2, 0.5 * self.width)
+
+    def gauge_points(self) -> np.ndarray:
+        """Crown, invert, left and right sidewall points of the opening, ``(4, 2)``."""
+        unit = np.array([[0.0, 1.0], [0.0, -1.0], [-1.0, 0.0], [1.0, 0.0]])
+        return self.centre + self.radius * unit
+
+    def platen_path(self) -> np.ndarray:
+        """The top platen's downward displacement per load step, ``(steps,)``."""
+        return self.squeeze * np.arange(1, self.steps + 1) / self.steps
+
+
+def _readings(u_points, load):
+    """:data:`GAUGES` from the ``(4, 2)`` displacements at the gauge points and the load."""
+    return jnp.stack([u_points[0, 1], u_points[1, 1], u_points[3, 0] - u_points[2, 0], load])
+
+
+def fhem_gauges(tunnel: Tunnel, E: float, nu: float, cells_per_radius: int = 6, element: str = "trefftz") -> np.ndarray:
+    """The gauge readings ``(steps, 4)`` of the FHEM model (cells of kind ``element``, side
+    ``radius / cells_per_radius``, plane stress): the synthetic lab record."""
+    w = tunnel.width
+    outline = np.array([[0.0, 0.0], [w, 0.0], [w, w], [0.0, w]])
+    mesh = honeycomb_mesh(outline, tunnel.radius / cells_per_radius, holes=[(*tunnel.centre, tunnel.radius)],
+                          origin=tunnel.centre, face_names=("bottom", "right", "top", "left"))
+    fixed = np.zeros((mesh.edge_cell.size, 2), dtype=bool)
+    bottom, top = (mesh.external[mesh.face == name] for name in ("bottom", "top"))
+    fixed[bottom] = fixed[top] = True
+    system = fhem_system(mesh, element, plane="stress", fixed=fixed)
+    xy = np.asarray(system.node_xy)
+    hole = mesh.external[mesh.face == "hole0"]
+    nearest = hole[np.argmin(np.linalg.norm(xy[hole, None] - tunnel.gauge_points()[None], axis=2), axis=0)]
+    out = []
+    for squeeze in tunnel.platen_path():
+        prescribed = np.zeros((mesh.edge_cell.size, 2))
+        prescribed[top, 1] = -squeeze
+        solution = solve_fhem(system, fhem_params(system, E, nu, prescribed=prescribed))
+        load = -float(np.asarray(solution.reaction)[top, 1].sum()) * tunnel.thickness
+        out.append(np.asarray(_readings(np.asarray(solution.displacement)[nearest], load)))
+    return np.array(out)
+
+
+def tunnel_twin(tunnel: Tunnel, mean_radius: float = 5e-3, seed: int = 0, bond_gap: float = 0.05,
+                fraction: float = 0.82):
+    """``(specimen, origin)``: the bonded packing of the scaled model, cut from a periodic
+    packing of disks of about ``mean_radius`` (:func:`jaxdem.geometry.tunnel_specimen`:
+    the material's own packing procedure, cut by disk centres, no wall-relaxed skin),
+    scaled to the model's size; shipped when :func:`calibration.lab.material.specimen` has it
+    (``origin``), else built."""
+    cut, origin = specimen("tunnel", twin_disks(tunnel, mean_radius, fraction), seed, bond_gap, fraction,
+                           hole=tunnel.radius / tunnel.width)
+    (x0, _, x1, _), _ = cut.nominal()
+    return cut.scaled(tunnel.width / (x1 - x0)), origin
+
+
+def twin_disks(tunnel: Tunnel, mean_radius: float, fraction: float = 0.82) -> int:
+    """Disks of the periodic packing that a twin of ``mean_radius`` is cut from (before the
+    opening): the square's area at ``fraction`` over the mean disk area (E[r^2] = 1.03 r^2
+    for uniform radii +-30 %)."""
+    return int(round(fraction * tunnel.width**2 / (np.pi * 1.03 * mean_radius**2)))
+
+
+def spfc_tunnel(tunnel: Tunnel, specimen, bond_gap: float = 0.05, padding=None):
+    """``(run, packing)``: the SPFC scaled model on ``specimen`` (:func:`tunnel_twin`),
+    bonds across gaps up to ``bond_gap``, with ``run(kn, kt) -> (steps, 4)`` gauge readings
+    from linear static solves (springs per slice of ``thickness``). A gauge reads the mean
+    displacement of the :data:`GAUGE_DISKS` disks nearest to its point (on the opening's
+    surface). ``padding``: ``(capacity, length)`` of
+    :func:`calibration.lab.virtual_lab.ensemble_padding`, so that the twins of an ensemble share
+    one compiled solve."""
+
+    packing = specimen.packing
+    system, (_, top, _, _), _, _ = platen_system(specimen, bond_gap, *(padding or ()))
+    check_supports(system, jd.spfc_params(system, 1.0, 1.0))  # named errors, not NaN, for loose disks
+    squeezed = np.zeros((system.n_bodies, 3))
+    squeezed[top, 1] = -1.0
+    jd.solve.solve(system, jd.spfc_params(system, 1.0, 1.0, prescribed=squeezed))  # a mechanism: a named error
+    distance = np.linalg.norm(packing.x[None] - tunnel.gauge_points()[:, None], axis=2)
+    nearest = np.argsort(distance, axis=1)[:, :GAUGE_DISKS]  # on the opening's surface, about its point
+    weights = np.zeros((4, system.n_bodies))
+    np.put_along_axis(weights, nearest, 1.0 / GAUGE_DISKS, axis=1)
+    weights = jnp.asarray(weights)
+    path = np.zeros((tunnel.steps, system.n_bodies, 3))
+    path[:, top, 1] = -tunnel.platen_path()[:, None]
+
+    def run(kn, kt):
+        def one(prescribed):
+            solution = solve_static(system, jd.spfc_params(system, kn, kt, prescribed=prescribed))
+            load = -jnp.sum(solution.reaction[top, 1]) * tunnel.thickness
+            return _readings(weights @ solution.displacement[:, :2], load)
+
+        return jnp.stack([one(p) for p in jnp.asarray(path)])
+
+    return run, packing
