@@ -267,7 +267,7 @@ def main():
     for family, sizes in (("lattice", args.lattice), ("random", args.random), ("fhem", args.fhem)):
         for size in sizes:
             found = {}
-            for method in args.methods:
+            for method in sorted(args.methods, key=lambda m: m == "cholesky"):  # CHOLMOD last: its size is known
                 if method == "cholesky" and found and next(iter(found.values()))[0]["dof"] > args.cholesky_max:
                     continue
                 found[method] = child(family, size, method)

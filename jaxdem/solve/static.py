@@ -80,7 +80,9 @@ def constrained_solve(pattern, values, load, free, u_presc, method="auto", maxit
     their couplings move to the right-hand side. Returns ``u`` and the coupling
     forces ``K u_presc`` (the forces the prescribed motion alone would cause).
     """
-    coupling = pattern.matvec(values, u_presc)
+    # the barrier keeps XLA from folding ``u_presc[cols]`` at compile time where the prescribed
+    # values are constants (a system and its loads closed over): a gather of nnz entries
+    coupling = pattern.matvec(values, jax.lax.optimization_barrier(u_presc))
     rhs = jnp.where(free, load - coupling, u_presc)
     reduced = reduce_to_free(pattern, values, free)
     return linear_solve(pattern, reduced, rhs, method, maxiter=maxiter, symmetric=symmetric), coupling
