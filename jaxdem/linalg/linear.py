@@ -30,9 +30,9 @@ All take the matrix as values on a :class:`SparsePattern`.
 from __future__ import annotations
 
 import jax
-import numpy as np
 import jax.numpy as jnp
 import klujax
+import numpy as np
 from jaxtyping import Array, Float
 
 from jaxdem.errors import InvalidParameterError
