@@ -78,7 +78,6 @@ def problem(family, size):
 def fhem_problem(cells):
     """A square block of ``cells`` hexagons across (Trefftz cells, plane strain, granite's
     E and nu): the bottom face clamped, the top face pressed down by ``1e-6 a``."""
-    import jaxdem as jd
     from jaxdem.geometry.honeycomb import honeycomb_rectangle
     from jaxdem.models.fhem import edge_nodes, fhem_params, fhem_system
 
@@ -92,7 +91,6 @@ def fhem_problem(cells):
     system = fhem_system(mesh, "trefftz", fixed=fixed)
     prescribed = np.zeros((nodes, 2))
     prescribed[top, 1] = -1e-6
-    del jd
     return system, fhem_params(system, 69e9, 0.26, prescribed=prescribed)
 
 
