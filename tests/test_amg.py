@@ -46,6 +46,7 @@ def test_amg_equals_cholmod_on_a_random_packing(rotations, method):
     assert relative_error(sol.contact_force, ref.contact_force) < 3e-9
 
 
+@pytest.mark.slow
 def test_amg_serves_symmetric_fhem_cells():
     system, params, gauge = fhem_cantilever(2, "trefftz")
     ref = solve_fhem_static(system, params, "cholesky")
@@ -242,6 +243,7 @@ def test_a_non_symmetric_matrix_is_solved_by_gmres_with_its_adjoint():
     assert abs(float(grad - ref)) < 1e-7 * abs(float(ref))  # measured 1e-12
 
 
+@pytest.mark.slow
 def test_newton_increments_on_amg_equal_klu():
     """Newton with the smoothed law (tangent predictor, Newton and the adjoint all on
     AMG's GMRES) on a cracking Brazilian disc: same path as KLU, and the same gradient

@@ -105,8 +105,10 @@ def test_rigid_motion_of_every_disk_loads_nothing():
         bp.search(b.system, *LAW, b.weights, jnp.asarray(rigid), breakable=b.breakable)
 
 
-@pytest.mark.parametrize("kind, law, seed", [("rectangle", LAW, 1), ("disc", LAW, 1), ("rectangle", FRICTION, 0),
-                                             ("disc", FRICTION, 0)], ids=["ucs", "bts", "ucs-friction", "bts-friction"])
+@pytest.mark.parametrize("kind, law, seed", [
+    pytest.param("rectangle", LAW, 1, id="ucs", marks=pytest.mark.slow), pytest.param("disc", LAW, 1, id="bts"),
+    pytest.param("rectangle", FRICTION, 0, id="ucs-friction", marks=pytest.mark.slow),
+    pytest.param("disc", FRICTION, 0, id="bts-friction", marks=pytest.mark.slow)])
 def test_peak_equals_the_incremental_hard_law(kind, law, seed, monkeypatch):
     """The hard law (``tan_phi_r = tan_phi``, the paper's secant iteration) on a path
     resolved to 0.5 % of the peak strain and run as far past the peak as the search,
@@ -126,6 +128,7 @@ def test_peak_equals_the_incremental_hard_law(kind, law, seed, monkeypatch):
     assert -0.01 <= hard / exact - 1.0 <= 0.002
 
 
+@pytest.mark.slow
 def test_ensemble_is_its_members_and_scales_with_the_strengths():
     specimens = [MATERIAL.strength_specimens("disc", 60, (seed,))[0][0] for seed in (0, 1, 2)]
     ensemble = StrengthEnsemble(specimens, "brazilian", MATERIAL.bond_gap, steps=80)

@@ -31,7 +31,8 @@ def _start():
     return ParameterSet((Parameter("kn", 10 * KN), Parameter("kt", KT / 10)))
 
 
-@pytest.mark.parametrize("method, steps", [("levenberg_marquardt", 30), ("lbfgs", 60)])
+@pytest.mark.parametrize("method, steps", [("levenberg_marquardt", 30),
+                                           pytest.param("lbfgs", 60, marks=pytest.mark.slow)])
 def test_lattice_fit_recovers_the_closed_form_springs(elastic_test, method, steps):
     E2, nu2 = lattice_moduli(KN, KT)  # the closed form of docs/design.md, not the simulator
     result = fit(_residuals(elastic_test, E2, nu2), _start(), method=method, max_steps=steps, progress=False)

@@ -20,6 +20,7 @@ def model():
     return run, truth, sigma, n_u
 
 
+@pytest.mark.slow
 def test_noisy_gauges_recover_the_springs_within_their_uncertainty(model):
     run, truth, sigma, _ = model
     start = ParameterSet((Parameter("kn", 3 * KN), Parameter("kt", KT / 3)))

@@ -14,6 +14,8 @@ softening branch (``delta_0 = T / k_n``, ``delta_c = 2 G / T``). The bar snaps b
 crack dissipates to its end is ``G a``, for every cell size.
 """
 
+import functools
+
 import jax.numpy as jnp
 import numpy as np
 import pytest
@@ -49,13 +51,17 @@ def _bar(a):
 
 @pytest.fixture(scope="module")
 def runs():
-    out = {}
-    for a in (0.05, 0.1, 0.2):  # one program: the meshes differ only by their scale
+    """The run of the bar of cell side ``a``, on first use (one program serves every
+    side: the meshes differ only by their scale)."""
+
+    @functools.cache
+    def run(a):
         system, params, law, pull, right, kn = _bar(a)
         res = run_fhem_dissipation(system, params, law, np.zeros_like(pull), pull, steps=80, load_step=0.25,
                                    energy_step=G * a / 50)
-        out[a] = (res, right, kn)
-    return out
+        return res, right, kn
+
+    return run
 
 
 def _against_closed_form(res, a, right, kn):
@@ -73,7 +79,7 @@ def _against_closed_form(res, a, right, kn):
 
 def test_the_path_follows_the_snap_back_of_the_closed_form(runs):
     a = 0.1
-    res, right, kn = runs[a]
+    res, right, kn = runs(a)
     t, u, softening, closed = _against_closed_form(res, a, right, kn)
     # measured: 6.7e-5 of the largest displacement (the penalty's 1/alpha in the cells' fit),
     # while the crack carries load (once through, its opening is not the line's)
@@ -86,9 +92,10 @@ def test_the_path_follows_the_snap_back_of_the_closed_form(runs):
     assert t[-1] < 0.05 * T  # to the end of the crack
 
 
-@pytest.mark.parametrize("a", [0.05, 0.1, 0.2])
+@pytest.mark.parametrize("a", [pytest.param(0.05, marks=pytest.mark.slow), 0.1,
+                               pytest.param(0.2, marks=pytest.mark.slow)])
 def test_the_crack_dissipates_its_fracture_energy_on_every_cell_size(runs, a):
-    res, _, _ = runs[a]
+    res, _, _ = runs(a)
     ok = np.asarray(res.converged)
     # measured: 1.0007, 1.0014, 1.0029 G a (the last step, halved until it converges, ends
     # just past the crack's end)
@@ -96,6 +103,7 @@ def test_the_crack_dissipates_its_fracture_energy_on_every_cell_size(runs, a):
     assert np.asarray(res.intact)[ok][-1].min() < 1e-3  # the weak interface is through
 
 
+@pytest.mark.slow
 def test_energy_steps_that_grow_follow_the_same_line_in_fewer_steps(runs):
     """From G a / 200, growing to G a / 10: half the steps of the fixed G a / 50, the same
     distance from the closed form while the crack carries load; the last step's jump
@@ -108,7 +116,7 @@ def test_energy_steps_that_grow_follow_the_same_line_in_fewer_steps(runs):
     t, u, _, closed = _against_closed_form(res, a, right, kn)
     carrying = t > 0.01 * T
     assert np.max(np.abs(u - closed)[carrying]) < 2e-4 * u.max()  # measured 7.2e-5, as the fixed step's
-    fixed = np.asarray(runs[a][0].converged).sum()
+    fixed = np.asarray(runs(a)[0].converged).sum()
     assert ok.sum() <= 0.6 * fixed and t[-1] < 0.01 * T  # measured 32 steps against 67
     assert float(np.asarray(res.dissipated)[ok][-1]) == pytest.approx(G * a, rel=0.06)
 

@@ -116,6 +116,7 @@ def test_bad_fhem_parameters(E, nu, alpha):
         fhem_params(system, E, nu, alpha=alpha)
 
 
+@pytest.mark.slow
 def test_cantilever_against_a_fine_fem_continuum():
     from cantilever import HEIGHT, LENGTH, NU, TRACTION, E, cantilever_tip, fhem_cantilever
 
@@ -167,6 +168,7 @@ def test_cell_stress_of_the_tension_block_and_the_deformed_mesh_plot(tmp_path):
     assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 10_000
 
 
+@pytest.mark.slow
 def test_refining_the_paper_cell_edges_helps_bending_only_slowly():
     from cantilever import HEIGHT, LENGTH, NU, TRACTION, E, cantilever_tip, fhem_cantilever
 

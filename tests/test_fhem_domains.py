@@ -47,6 +47,7 @@ def test_convex_polygon_outline_and_bad_domains():
         honeycomb_rectangle(4, 4, 1.0, holes=[(3.0, 3.0, 0.5)])
 
 
+@pytest.mark.slow
 def test_kirsch_plate_against_the_continuum_under_refinement():
     from kirsch import S, fhem_kirsch, kirsch_fem
 
@@ -64,6 +65,7 @@ def test_kirsch_plate_against_the_continuum_under_refinement():
     assert scf / S == pytest.approx(3.15, abs=0.01)  # this 7.8 R plate; 3 for the infinite one
 
 
+@pytest.mark.slow
 def test_trefftz_cells_beat_the_former_vem_on_kirsch_and_the_gravity_column():
     """Per row count, the hybrid-Trefftz cell is at least as accurate as the VEM
     at its former default stabilisation (``tau = 1/4`` on today's scale)."""
@@ -89,6 +91,7 @@ def test_trefftz_cells_beat_the_former_vem_on_kirsch_and_the_gravity_column():
         assert trefftz[0] < vem[0] and abs(trefftz[1]) < 5e-5 < abs(vem[1]) and abs(trefftz[2] - 1.0) < 5e-8
 
 
+@pytest.mark.slow
 def test_trefftz_interior_stress_under_gravity_converges():
     """The interior field of a Trefftz cell (modes + the body force's particular solution)
     against the column's exact stress, at points inside the cells of the middle row."""
@@ -232,6 +235,7 @@ def test_confined_swelling_stress(element):
     assert np.abs(stress[:, 0] - sxx).max() < 1e-6 * abs(sxx) and np.abs(stress[:, 1:]).max() < 1e-6 * abs(sxx)
 
 
+@pytest.mark.slow
 def test_interior_fields_of_the_bem_cell_eq7():
     E, nu = 2.0, 0.25
     mu, lam = E / 2.5, E * nu / ((1 + nu) * (1 - 2 * nu))

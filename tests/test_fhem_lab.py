@@ -37,6 +37,7 @@ def test_specimens_are_cut_from_a_turned_honeycomb_with_glued_or_sliding_platens
         fhem_uniaxial(6, platens="rough")
 
 
+@pytest.mark.slow
 def test_uniaxial_modulus_is_the_cells_and_peaks_scale_with_the_strengths():
     test = fhem_uniaxial(6, np.radians(10.0))
     ucs, modulus, _ = fhem_strength(test, E, NU, 5e6, 1e7, TAN_PHI)
@@ -49,6 +50,7 @@ def test_uniaxial_modulus_is_the_cells_and_peaks_scale_with_the_strengths():
     assert 1.0 < bts / 5e6 < 4.0  # tension-governed at c / T = 4 (measured 2.83 here, 1.52 at 8 cells)
 
 
+@pytest.mark.slow
 def test_fit_gives_back_the_lab_strengths_and_names_what_it_cannot_reach():
     """At 10 degrees this honeycomb reaches UCS/BTS of 8.67 (c/T = 2) to 9.03 (c/T = 12)
     only (measured): the fit is asked for 8.85 and must give back both strengths; 22 is out
@@ -67,6 +69,7 @@ def test_fit_gives_back_the_lab_strengths_and_names_what_it_cannot_reach():
         fit_fhem_strengths(uniaxial, brazilian, E, NU, 200e6, np.nan, TAN_PHI)
 
 
+@pytest.mark.slow
 def test_confinement_raises_the_strength_and_needs_sides():
     """A biaxial test: the rectangle's sides pressed by sigma_3, raised over ten increments
     with the platens held, then kept. On random cells with a steep Mohr-Coulomb line the

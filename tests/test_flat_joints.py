@@ -178,6 +178,7 @@ def test_strength_gradient_in_width_stiffness_and_strength_matches_central_diffe
     np.testing.assert_allclose(g, fd, rtol=1e-5, atol=1e-9 * abs(float(f(x))))
 
 
+@pytest.mark.slow
 def test_an_ensemble_of_joints_equals_its_members():
     """Ghost-padded joints (m = 3) of two packings under one ``lax.map`` give each member's
     own strength."""
@@ -189,7 +190,7 @@ def test_an_ensemble_of_joints_equals_its_members():
     np.testing.assert_allclose(together, alone, rtol=1e-9)
 
 
-@pytest.mark.parametrize("kind", ["rectangle", "disc"])
+@pytest.mark.parametrize("kind", ["rectangle", pytest.param("disc", marks=pytest.mark.slow)])
 def test_incremental_hard_law_on_joints_reaches_the_exact_peak(kind, monkeypatch):
     """Every element breaks on its own in the incremental solver too: the hard law (the
     paper's secant iteration) on joints of 2 elements (lambda = 0.8), on a path resolved to
@@ -239,6 +240,7 @@ stop_after_drop = 0.5
 """
 
 
+@pytest.mark.slow
 def test_scene_keys_give_joints_in_the_incremental_run_and_its_outputs(tmp_path):
     """``[springs] elements, radius_multiplier``: ``elements = 1`` is the plain scene to the
     bit (incremental hard law); 3 elements give three springs per bond, each with a third
@@ -270,6 +272,7 @@ def test_scene_keys_give_joints_in_the_incremental_run_and_its_outputs(tmp_path)
     assert len(mesh.cell_data["M"][line]) == plain.topology.n_active and (tmp_path / "out" / "cracks.png").exists()
 
 
+@pytest.mark.slow
 def test_scene_key_span_gaps_gives_the_bonds_their_gaps(tmp_path):
     """``[law] span_gaps``: with ``contact_tol = 1.5`` the lattice's second neighbours
     (``2 (sqrt 3 - 1) r`` apart) are bonded too, and ``span_gaps = true`` gives each bond
@@ -315,6 +318,7 @@ def test_envelope_fits_recover_their_criteria_and_name_bad_input():
             mohr_coulomb(*bad)
 
 
+@pytest.mark.slow
 def test_biaxial_envelope_of_the_material_rises_with_confinement():
     """Biaxial tests of the hard law on a 60-disk rectangle at 0, 4 and 8 MN/m: the peak
     rises with the confinement, and the material's friction angle and m_i come out

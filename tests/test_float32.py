@@ -16,7 +16,7 @@ def pair():
     return topo, system64, jd.spfc_system(topo, dtype=jnp.float32)
 
 
-@pytest.mark.parametrize("method", ["cholesky", "cg"])
+@pytest.mark.parametrize("method", [pytest.param("cholesky", marks=pytest.mark.slow), "cg"])
 def test_float32_solution_and_gradient_against_float64(pair, method):
     topo, s64, s32 = pair
     ref = solve(s64, compression(s64, kn=1e9, kt=2.5e8))

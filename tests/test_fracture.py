@@ -8,6 +8,7 @@ from fracture_cases import fhem_brazilian, fhem_notched_beam, first_broken, spfc
 from jaxdem.solve.incremental import run_fhem, run_spfc
 
 
+@pytest.mark.slow
 def test_spfc_notched_beam_cracks_at_the_notch_tip():
     system, law, path, points, (mid, tip), state = spfc_notched_beam()
     r = run_spfc(system, law, path, solver="secant", state=state)
@@ -33,6 +34,7 @@ def test_spfc_brazilian_disc_splits_along_the_loaded_diameter():
     assert strengths[0] == pytest.approx(1.39, abs=0.02) and strengths[1] == pytest.approx(strengths[0], rel=0.02)
 
 
+@pytest.mark.slow
 def test_fhem_notched_beam_cracks_at_the_notch_tip():
     system, params, law, path, points, (mid, tip), state = fhem_notched_beam()
     r = run_fhem(system, params, law, path, solver="secant", state=state)

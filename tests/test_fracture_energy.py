@@ -65,7 +65,7 @@ def _record(system, right, path, law):
     return jnp.max(force), jnp.trapezoid(force, u), res
 
 
-@pytest.mark.parametrize("rows", [4, 8, 16])
+@pytest.mark.parametrize("rows", [4, pytest.param(8, marks=pytest.mark.slow), pytest.param(16, marks=pytest.mark.slow)])
 def test_a_straight_crack_dissipates_g_times_its_length_on_every_cell_size(rows):
     a = H / (1.5 * rows)
     system, right, weak, path = _pulled(_cut_strip(a), 1e-9 * H, 160, 2.2 * 2 * G / T)

@@ -119,7 +119,7 @@ def test_gradients_through_the_path_match_central_differences():
     assert _log_gradient_check(peak, [1.0, 0.5, 1e-3]) < 1e-5  # measured 4e-9
 
 
-@pytest.mark.parametrize("element, a", [("vem", 1.0), ("bem", 1.0), ("vem", 0.05)])
+@pytest.mark.parametrize("element, a", [("vem", 1.0), ("bem", 1.0), pytest.param("vem", 0.05, marks=pytest.mark.slow)])
 def test_two_fhem_cells_debond_and_slip(element, a):
     mesh, system, right = two_cells(a=a, element=element)
     params = fhem_params(system, 1.0, 0.25)

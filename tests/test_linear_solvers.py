@@ -94,6 +94,7 @@ print("ok")
 """
 
 
+@pytest.mark.slow
 def test_independent_cholesky_solves_in_one_program_do_not_deadlock():
     """The Jacobian of the mean moduli of eight periodic cells (the main job's elastic
     ensemble) in one jitted program: XLA runs the eight CHOLMOD callbacks on several

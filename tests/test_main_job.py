@@ -16,6 +16,8 @@ from calibration.__main__ import main
 from calibration.jobs.main_job import SMALL, run_main_job
 from calibration.lab.material import LAB, MAIN_JOB_LAW
 
+pytestmark = pytest.mark.slow  # the slow tier (README, "Tests")
+
 
 @pytest.fixture(scope="module")
 def job(tmp_path_factory):

@@ -142,6 +142,7 @@ def ensemble():
     return PlatenEnsemble(specimens, uniaxial_test, material.bond_gap).locate(*args), args
 
 
+@pytest.mark.slow
 def test_an_ensemble_runs_its_members_in_one_program(ensemble):
     """The lax.map over the padded members gives each member's own run to round-off
     (measured 1e-15)."""
@@ -151,6 +152,7 @@ def test_an_ensemble_runs_its_members_in_one_program(ensemble):
     np.testing.assert_allclose(together, alone, rtol=1e-12)
 
 
+@pytest.mark.slow
 def test_the_gradient_of_the_ensemble_mean_matches_central_differences(ensemble):
     """d(mean UCS)/d(k_n) and d/dN+ by the adjoint against central differences (h = 1e-5
     relative; measured agreement 1e-7)."""
@@ -167,6 +169,7 @@ def test_the_gradient_of_the_ensemble_mean_matches_central_differences(ensemble)
     assert float(grad[1]) == pytest.approx(fd_t, rel=1e-5)
 
 
+@pytest.mark.slow
 def test_a_brazilian_ensemble_reads_the_bts_of_each_disc():
     specimens, _ = FULL.strength_specimens("disc", 60, seeds=(0, 1))
     args = (8.7e10, 3.0e10, 3e5, 2e6, FULL.tan_phi)
@@ -176,6 +179,7 @@ def test_a_brazilian_ensemble_reads_the_bts_of_each_disc():
     assert float(platens.strengths(*args)[1]) == pytest.approx(float(test.strength(test(*args))), rel=1e-12)
 
 
+@pytest.mark.slow
 def test_the_rve_study_runs_and_resumes(tmp_path):
     """``python -m calibration rve --small`` on one size per property: E, nu, UCS and BTS
     over two packings, the strengths those of the exact brittle search of the specimens;

@@ -82,6 +82,7 @@ def test_bad_distributions_are_named():
         CorrelatedNormal(np.zeros((3, 2)), 0.0)
 
 
+@pytest.mark.slow
 def test_weakest_link_chain_through_the_driver():
     """SPFC chains of 4, 16, 64 bonds, Weibull(5, 1) strengths, 400 realisations each: the
     mean follows s0 N^(-1/m) Gamma(1 + 1/m) and the CoV is the same at every N (within 3
@@ -143,6 +144,7 @@ def test_daniels_bundle_statistics_through_the_driver():
     assert abs(slope - 0.5) < 0.05
 
 
+@pytest.mark.slow
 def test_tension_strip_strength_is_exact_without_scatter_and_falls_with_size_with_it():
     """Periodic lattice strips 6, 10, 16 disks wide. Equal strengths (m = inf): the
     strength is the closed form N+ (n_y + (k_t/k_n) t_y^2 / n_y) 4 r n_y / A of the
@@ -170,6 +172,7 @@ def test_tension_strip_strength_is_exact_without_scatter_and_falls_with_size_wit
     assert fit.exponent > 2 * fit.exponent_se
 
 
+@pytest.mark.slow
 def test_same_seed_same_numbers_and_chunks_do_not_matter():
     """The same seed gives bit-identical numbers; another chunk size changes the
     vectorised code XLA runs, hence the last bit (measured: 2.4e-16 relative)."""
@@ -247,6 +250,7 @@ def test_weibull_fit_recovers_modulus_and_scale_with_honest_intervals():
         weibull_fit([1.0, 1.0, 1.0])
 
 
+@pytest.mark.slow
 def test_store_resumes_and_refuses_another_study(tmp_path):
     realise = chain(8)
     run = lambda **kw: run_study(lambda k: {"s": realise(k, Weibull(5.0, 1.0))}, 40, chunk=10,  # noqa: E731
@@ -261,6 +265,7 @@ def test_store_resumes_and_refuses_another_study(tmp_path):
                   fingerprint="something else", progress=False)
 
 
+@pytest.mark.slow
 def test_parts_sharing_a_store_compute_disjoint_chunks(tmp_path):
     """Two parts (as two processes or hosts would run them) split the chunks of one study
     through its store; the first returns its own chunks and names the missing ones, the
@@ -292,6 +297,7 @@ KILLED = textwrap.dedent("""
 """)
 
 
+@pytest.mark.slow
 def test_a_killed_study_loses_at_most_one_chunk(tmp_path):
     """Kill -9 a study once two chunks are stored; the rerun computes only the rest and
     gives the numbers of an uninterrupted run."""
@@ -335,6 +341,7 @@ SHARDED = textwrap.dedent("""
 """)
 
 
+@pytest.mark.slow
 def test_sharded_study_equals_the_single_device_one(tmp_path):
     """Four forced host devices (XLA_FLAGS): the sharded study (10 realisations, chunks of 8
     split 2 per device, the last one padded) returns exactly the single-device numbers,
@@ -348,6 +355,7 @@ def test_sharded_study_equals_the_single_device_one(tmp_path):
         assert devices == 4 and chunk == 8 and max(diffs) == 0.0
 
 
+@pytest.mark.slow
 def test_random_packing_ensemble_runs_in_one_compiled_study():
     """Six random discs (80 disks, different disk and contact counts) padded with ghosts to
     one shape: every padded specimen has the same sparse pattern size, and realisation 3
@@ -404,6 +412,7 @@ def test_ghost_padding_keeps_the_solution():
     np.testing.assert_allclose(results[1], results[0], rtol=0, atol=1e-12 * float(np.abs(results[0]).max()))
 
 
+@pytest.mark.slow
 def test_study_command_writes_its_report(tmp_path):
     from calibration.__main__ import main
 

@@ -8,6 +8,9 @@ import nbformat
 import pytest
 from nbclient import NotebookClient
 
+pytestmark = pytest.mark.slow  # the slow tier (README, "Tests")
+
+
 FOLDER = Path(__file__).parent.parent / "notebooks"
 NOTEBOOKS = ("hexagon_element", "calibration", "monte_carlo")
 

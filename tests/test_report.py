@@ -10,6 +10,7 @@ from jaxdem.studies.cases import affine_block, bonded_chain
 from jaxdem.studies.stability import Cell, evaluate
 
 
+@pytest.mark.slow
 def test_report_small_has_no_failed_cell_and_its_plots(tmp_path, capsys, monkeypatch):
     """Every cell of the small stability matrix is within its tolerance or a named error
     (zero silent NaN/inf, zero crashes), with the expected rejections; the error-vs-time

@@ -102,6 +102,7 @@ def test_a_twin_is_cut_where_its_elastic_skin_meets_the_model():
     assert np.linalg.norm(x - tunnel.centre, axis=1).min() < 0.03
 
 
+@pytest.mark.slow
 def test_finest_twins_predict_the_lab_gauges():
     """The main job's finest twins (2.5 mm disks, 16 shipped packings, padded to one shape)
     with the springs of its stage 1 predict the FHEM lab record gauge by gauge. Measured

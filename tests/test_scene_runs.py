@@ -107,6 +107,7 @@ def _results(folder):
         return {k: data[k] for k in data.files}
 
 
+@pytest.mark.slow
 def test_spfc_law_scene_is_the_python_api_and_its_chunks_resume(tmp_path):
     """The scene's run equals run_spfc on the same system, law and proportional path; run
     in chunks of 3 it gives the same increments to 1e-12; a run stopped after its first
@@ -157,6 +158,7 @@ def test_spfc_law_scene_is_the_python_api_and_its_chunks_resume(tmp_path):
     assert resumed == 0 and len(calls) == 2  # a checkpoint of another run is not used
 
 
+@pytest.mark.slow
 def test_cli_run_of_an_incremental_spfc_scene_and_plot(tmp_path, capsys):
     """``jaxdem run`` writes the per-increment results, the curve, a ParaView series whose
     crack map is the run's, and the figures; ``jaxdem plot`` redraws one increment."""
@@ -186,6 +188,7 @@ def test_cli_run_of_an_incremental_spfc_scene_and_plot(tmp_path, capsys):
     assert (out / "cracks.png").exists() and not (out / "cracks.png").samefile(out / "stress.png")
 
 
+@pytest.mark.slow
 def test_fhem_law_scene_is_run_fhem_and_its_series_carries_damage(tmp_path):
     scene = load_scene(_write(tmp_path, FHEM_LAW))
     mesh = honeycomb_rectangle(4, 3, 0.01)
@@ -220,6 +223,7 @@ def test_fhem_law_scene_is_run_fhem_and_its_series_carries_damage(tmp_path):
     assert np.allclose(np.sort(stress[:, 0]), np.sort(cells["sxx"]), rtol=1e-12)
 
 
+@pytest.mark.slow
 def test_a_fracture_energy_in_the_law_table_softens_the_interfaces(tmp_path):
     """``fracture_energy`` (here with a unit) reaches the FHEM interfaces as bond_params'
     own: the scene runs run_fhem with the softening law, whose cracks still carry tension
@@ -263,6 +267,7 @@ def test_linear_fhem_scene_balances_its_loads(tmp_path):
     assert meshio.read(out / "state.vtu").cell_data["stress"]
 
 
+@pytest.mark.slow
 def test_relax_and_max_increment_keys_reach_the_incremental_run(tmp_path):
     scene = load_scene(_write(tmp_path, SPFC_LAW.replace("steps = 10", "steps = 10\nrelax = 500\nmax_increment = false")))
     assert scene.increments.options()["relax"] == 500 and scene.increments.options()["max_increment"] is None
@@ -332,6 +337,7 @@ def test_pareto_front_and_the_help_texts(capsys):
     assert "model = \"fhem\"" in text and "--full" in text and "--increment" in text and "checkpoint" in text
 
 
+@pytest.mark.slow
 def test_shipped_example_scenes_load_and_the_fhem_plate_runs(tmp_path, capsys):
     from importlib import resources
 
@@ -364,6 +370,7 @@ def test_values_with_units_are_converted_and_wrong_units_are_named(tmp_path):
         load_scene(_write(tmp_path, SPFC_LAW.replace("kn = 2.0e8", 'kn = "2e8 N"')))
 
 
+@pytest.mark.slow
 def test_load_controlled_curve_is_the_work_conjugate_pair(tmp_path):
     """Under load control (a point force, nothing prescribed to move) the curve's load is the
     load factor times |sum f| and its displacement U . f / |sum f|, so that their product

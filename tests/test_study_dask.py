@@ -54,6 +54,7 @@ def test_dask_study_equals_the_single_process_study_bit_for_bit(client, tmp_path
     assert again.compiled == 0 and again.compile_s == 0.0
 
 
+@pytest.mark.slow
 def test_a_killed_worker_loses_at_most_its_chunk(client, tmp_path):
     store = tmp_path / "store"
     n, chunk = 24, 2

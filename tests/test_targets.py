@@ -47,6 +47,7 @@ def test_bad_setup_is_named(bad):
         TargetSetup(**bad)
 
 
+@pytest.mark.slow
 def test_four_targets_on_small_specimens(tmp_path, monkeypatch):
     result = run_targets(tmp_path, setup=SMALL_TARGETS)
     targets, lab = result["targets"], result["lab"]

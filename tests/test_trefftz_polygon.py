@@ -131,6 +131,7 @@ def _cantilever_errors(rows, element, **kw):
     return out
 
 
+@pytest.mark.slow
 def test_cantilever_on_coarse_meshes_converges_faster_than_h():
     errors = _cantilever_errors((2, 4, 8), "trefftz")
     # measured: +2.16 %, +0.77 %, +0.23 % (+0.076 % at 16 rows): like h^1.6
@@ -140,6 +141,7 @@ def test_cantilever_on_coarse_meshes_converges_faster_than_h():
     assert abs(_cantilever_errors((4,), "trefftz", n=2)[0]) < 0.2 * abs(errors[1])
 
 
+@pytest.mark.slow
 def test_rigid_mode_defects_are_most_of_the_paper_cell_error():
     bem, equilibrated, projected = (_cantilever_errors((4, 8), e) for e in ("bem", "bem_equilibrated", "bem_projected"))
     # measured: -96.0 / -95.6 % (paper), -7.1 / -5.0 % (forces self-equilibrated), -7.7 / -5.2 %
@@ -153,6 +155,7 @@ def test_rigid_mode_defects_are_most_of_the_paper_cell_error():
     assert np.abs(K @ R).max() < 1e-13 * np.abs(K).max() and np.abs(R.T @ K).max() < 1e-13 * np.abs(K).max()
 
 
+@pytest.mark.slow
 def test_jagged_block_error_falls_with_refinement_and_has_no_knob():
     from jagged_block import block_fem, fhem_block
 

@@ -26,6 +26,7 @@ from jaxdem.geometry import random_periodic_cell, remove_floating
 from jaxdem.solve.homogenize import lattice_moduli
 
 
+@pytest.mark.slow
 def test_brazilian_first_crack_strength_is_linear_in_the_bond_strength():
     bts = first_crack_bts(jd.geometry.lattice_disc(7))
     one, two = float(bts(1.0, 0.2, 1e-3, 3e-3, 0.5)), float(bts(1.0, 0.2, 2e-3, 3e-3, 0.5))
@@ -116,7 +117,7 @@ def random_tests():
     return ucs, bts
 
 
-@pytest.mark.parametrize("which", [0, 1])
+@pytest.mark.parametrize("which", [0, pytest.param(1, marks=pytest.mark.slow)])
 def test_random_packing_peak_strength_and_its_gradient(random_tests, which):
     test = random_tests[which]
 
@@ -159,6 +160,7 @@ def test_random_periodic_cell_is_overlap_free_reproducible_and_checked():
     periodic_elastic_test(jd.detect_contacts(held, cell=cell, contact_tol=0.05))
 
 
+@pytest.mark.slow
 def test_fit_of_a_random_packing_to_lab_E_and_nu():
     packing, cell = shipped_cell("cell-n200-seed1")
     packing = remove_floating(packing, 0.05, 3, cell=cell)
@@ -171,6 +173,7 @@ def test_fit_of_a_random_packing_to_lab_E_and_nu():
     assert result.evaluations < 40
 
 
+@pytest.mark.slow
 def test_a_platen_run_goes_on_through_a_cascade_to_the_load_drop():
     # bonds across gaps with c = 10 N+: a 120-disk rectangle whose runs without dynamic
     # relaxation ended where an increment's cascade failed to converge, the load still rising

@@ -134,6 +134,7 @@ def test_lab_specimens_on_voronoi_cells_have_the_cells_modulus():
         fhem_uniaxial(6, mesh="squares")
 
 
+@pytest.mark.slow
 def test_friction_fit_on_random_cells_reaches_the_granite_ratio():
     """On random cells, with c / tan(phi) below T (the Mohr-Coulomb line caps the
     interfaces' tension), both strengths scale with c and UCS/BTS rises with tan(phi)

@@ -409,13 +409,18 @@ def _predict(model, u, state, law, f, u0, linear="direct"):
     response to this increment's loads ``f`` and prescribed values (those of ``u0``).
     Starting Newton there (rather than at ``u`` with only the prescribed DOFs moved)
     keeps a displacement step from landing wholly on the springs next to the moved
-    DOFs, which could cut the wrong bond."""
+    DOFs, which could cut the wrong bond.
+
+    Only the free entries come from the linearisation, and the converged increment does
+    not depend on where its Newton iteration started (its adjoint gives the start's free
+    entries a zero cotangent), so they carry no gradient: :func:`jax.lax.stop_gradient`
+    keeps the predictor's second derivatives of the law out of a differentiated program."""
     full = _tangent(model, u, state, law)
     step = jnp.where(model.free, 0.0, u0 - u)
     r = _residual(model, u, state, law, f) + model.pattern.matvec(full, step)
     du = linear_solve(model.pattern, _reduced(model, full), jnp.where(model.free, -r, 0.0), _tangent_method(linear),
                       symmetric=False)
-    return jnp.where(model.free, u + du, u0)
+    return jnp.where(model.free, jax.lax.stop_gradient(u + du), u0)
 
 
 def _secant(model, tol, max_iter, omega, u0, state, law, f, linear="direct"):
