@@ -278,8 +278,7 @@ def honeycomb_mesh(outline, a: float, holes=(), origin=(0.0, 0.0), face_names=No
                 poly = _clip(poly, *_half_plane(p0, normal))
                 if len(poly) < 3:
                     break
-            if len(poly) >= 3:
-                poly = _cut_by_holes(poly, circles)
+            poly = _cut_by_holes(poly, circles)
             if len(poly) < 3:
                 continue
             keep = np.linalg.norm(poly - np.roll(poly, 1, axis=0), axis=1) > _TOL  # drop repeated vertices
