@@ -118,7 +118,7 @@ def _measures(n, nu=0.25, orientation="flat"):
 def test_translations_are_exact_rotation_and_asymmetry_are_not():
     m = _measures(1)
     assert m["translation"] < 1e-14  # measured 4e-16
-    # docs/design.md ("Corrections to the paper") reports ~8 % asymmetry and ~6 % rotation error; measured with
+    # docs/theory.md ("Corrections to the paper") reports ~8 % asymmetry and ~6 % rotation error; measured with
     # rho = 1.25 a (the asymmetry depends on rho: 8.0 % with rho = a):
     assert m["asymmetry"] == pytest.approx(0.0515, abs=2e-4)
     assert m["rotation"] == pytest.approx(0.0592, abs=2e-4)
@@ -126,7 +126,7 @@ def test_translations_are_exact_rotation_and_asymmetry_are_not():
 
 def test_patch_test_error_and_refinement():
     errors = [_measures(n)["patch"] for n in (1, 2, 4, 8)]
-    # measured 8.81 %, 6.57 %, 4.64 %, 3.24 %: the n^-1/2 convergence of docs/design.md
+    # measured 8.81 %, 6.57 %, 4.64 %, 3.24 %: the n^-1/2 convergence of docs/theory.md
     assert errors[0] == pytest.approx(0.0881, abs=2e-4)
     for a, b in zip(errors, errors[1:]):
         assert 0.65 < b / a < 0.75

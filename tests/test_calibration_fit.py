@@ -34,7 +34,7 @@ def _start():
 @pytest.mark.parametrize("method, steps", [("levenberg_marquardt", 30),
                                            pytest.param("lbfgs", 60, marks=pytest.mark.slow)])
 def test_lattice_fit_recovers_the_closed_form_springs(elastic_test, method, steps):
-    E2, nu2 = lattice_moduli(KN, KT)  # the closed form of docs/design.md, not the simulator
+    E2, nu2 = lattice_moduli(KN, KT)  # the closed form of docs/theory.md, not the simulator
     result = fit(_residuals(elastic_test, E2, nu2), _start(), method=method, max_steps=steps, progress=False)
     assert result.reached and result.converged
     # measured: LM 10 steps / 22 model evaluations, error 2e-11; L-BFGS 20 steps / 48 evaluations, 8e-10

@@ -1,4 +1,4 @@
-"""Scale invariance of the solve (docs/design.md, "Conventions")."""
+"""Scale invariance of the solve (docs/theory.md, "Conventions")."""
 
 import numpy as np
 import pytest

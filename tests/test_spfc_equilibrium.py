@@ -34,7 +34,7 @@ def test_rigid_translation_and_rotation_give_zero_contact_forces():
 
 
 def test_without_rotations_rigid_rotation_strains_tangential_springs():
-    # docs/design.md, "Corrections to the paper": 2 DOF per disk breaks rotation invariance when k_t > 0
+    # docs/theory.md, "Corrections to the paper": 2 DOF per disk breaks rotation invariance when k_t > 0
     _, topo, system = random_with_platens(80, seed=2, rotations=False)
     U = jnp.asarray(_rigid_motion(system, (0.0, 0.0), 1e-3))
     F_t = system.contact_forces(U, jd.spfc_params(system, 1.0, 0.5))

@@ -1,4 +1,4 @@
-"""Effective moduli of the triangular lattice against the closed form (docs/design.md, "Exact answers")."""
+"""Effective moduli of the triangular lattice against the closed form (docs/theory.md, "Exact answers")."""
 
 import numpy as np
 import pytest
@@ -70,7 +70,7 @@ def test_lattice_moduli_known_values():
 
 @pytest.mark.parametrize("ratio", [0.25, 1.0])
 def test_dropping_rotations_keeps_uniform_strain_moduli(ratio):
-    # docs/design.md, "Corrections to the paper": 2 DOF per disk keeps the lattice's uniform-strain moduli
+    # docs/theory.md, "Corrections to the paper": 2 DOF per disk keeps the lattice's uniform-strain moduli
     packing, cell = triangular_periodic_cell(4, 4)
     E, nu, _ = jd.periodic_moduli(detect_contacts(packing, cell=cell), 1.0, ratio, rotations=False)
     E_exact, nu_exact = jd.lattice_moduli(1.0, ratio)

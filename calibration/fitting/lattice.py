@@ -1,6 +1,6 @@
 """Spring stiffnesses of the triangular lattice from the lab's E and nu (closed form).
 
-Inverse of :func:`jaxdem.solve.lattice_moduli` (``docs/design.md``, "Exact answers"), for the
+Inverse of :func:`jaxdem.solve.lattice_moduli` (``docs/theory.md``, "Exact answers"), for the
 regular lattice of equal disks with rotations free:
 
     k_n = E2 / (sqrt(3) (1 - nu2)),   k_t = E2 (1 - 3 nu2) / (sqrt(3) (1 - nu2^2)),

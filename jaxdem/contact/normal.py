@@ -2,7 +2,7 @@
 
 - Elastic normal force, linear or with the paper's nonlinear compression
   stiffness (eq. 21) made dimensionally sound with a reference length
-  (``docs/design.md``, "Corrections to the paper"): ``k_n = k_n0 (1 + |Delta_n| / delta_ref)^s`` for ``Delta_n < 0``, so
+  (``docs/theory.md``, "Corrections to the paper"): ``k_n = k_n0 (1 + |Delta_n| / delta_ref)^s`` for ``Delta_n < 0``, so
   that ``N_e = k_n(Delta_n) Delta_n``; tension stays linear. The force is
   continuously differentiable at ``Delta_n = 0``.
 - Tension cut-off with debond (eq. 20 b, FHEM cone ``K``): an intact fraction

@@ -1,6 +1,6 @@
 """Shear strength limits of a contact (tension positive; ``N`` normal force or traction).
 
-- Mohr-Coulomb, standard form (``docs/design.md``): ``tau_max = c - N tan(phi)``;
+- Mohr-Coulomb, standard form (``docs/theory.md``): ``tau_max = c - N tan(phi)``;
 - the paper's variant (SPFC a), FHEM cone ``K`` for rock):
   ``tau_max = c chi(N) - N tan(phi)``, with ``chi = 1`` for ``N <= 0`` and 0 in
   tension: no cohesion in tension;

@@ -28,7 +28,7 @@ to 0 along a linear softening branch instead (Hillerborg's cohesive crack):
 bonds (force laws), ``J / m^2`` for FHEM interfaces (traction laws), which the spring's
 weight (the edge length) turns into ``G`` times the crack length. An interface is a
 cohesive crack of zero width, so no crack band is needed: the energy per unit length is
-``G`` on every mesh (``docs/design.md``, "Fracture energy and the path through a
+``G`` on every mesh (``docs/theory.md``, "Fracture energy and the path through a
 snap-back"). Smoothed (``width > 0``), the kinks at ``kappa = 1`` and ``rho`` are
 rounded over ``width`` in ``kappa`` (``kappa`` clipped to ``[1, rho]`` by smooth ramps),
 so a crack still ends with ``d = 0``.

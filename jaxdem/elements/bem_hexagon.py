@@ -24,7 +24,7 @@ for any user unit, and the element never meets the degenerate scale. With
 plateau of best conditioning for every ``nu`` in ``(-1, 0.5)``
 (``tests/test_bem_hexagon.py`` measures it).
 
-**Known defects of this element** (measured in the tests; ``docs/design.md``, "Corrections to the paper").
+**Known defects of this element** (measured in the tests; ``docs/theory.md``, "Corrections to the paper").
 ``K`` is not symmetric: ``||K - K^T|| / ||K|| = 0.052`` for ``n = 1``. The value
 depends on ``rho``; it is 0.080 with ``rho = a``. ``K`` annihilates the two rigid
 translations to round-off, but not the rigid rotation:

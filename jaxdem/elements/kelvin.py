@@ -12,7 +12,7 @@ are, with ``r = y - x``, ``r_i' = r_i / |r|`` and ``dr/dn = r' . n``
         B = -1 / (4 pi (1 - nu)).
 
 The paper prints ``u*`` with ``M`` multiplying the whole bracket: that is a typo
-(``docs/design.md``, "Corrections to the paper"); only ``delta_ik ln r`` carries ``M``. ``rho`` is the
+(``docs/theory.md``, "Corrections to the paper"); only ``delta_ik ln r`` carries ``M``. ``rho`` is the
 reference length of the logarithm. It changes ``u*`` by a constant, which a
 self-equilibrated traction field does not feel, but it decides where the
 discrete system is singular (the degenerate scale). The hexagon element sets it

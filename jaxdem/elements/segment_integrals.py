@@ -3,7 +3,7 @@
 Constant boundary elements (eq. 2) need ``int_e u*_ik dGamma`` and
 ``int_e p*_ik dGamma`` over a straight segment ``e`` for a source ``x`` at the
 midpoint of some segment. The paper's Appendix A.1-A.5 versions contain typos
-(``docs/design.md``, "Corrections to the paper"). The forms below are derived afresh and tested against
+(``docs/theory.md``, "Corrections to the paper"). The forms below are derived afresh and tested against
 adaptive quadrature to round-off (``tests/test_bem_hexagon.py``).
 
 Local frame of the segment: midpoint ``m``, half length ``l``, unit tangent ``t``,

@@ -17,7 +17,7 @@ the coordinates, so neither does the cell: local coordinates are centred at the
 centroid and scaled by the cell's radius ``h`` only to keep ``H`` well conditioned
 (unscaled, its condition number reaches 1e8-1e16 on small clipped cells).
 
-**Traction frame** (``docs/design.md``, "FHEM cells"). Each boundary element ``s`` carries the
+**Traction frame** (``docs/theory.md``, "FHEM cells"). Each boundary element ``s`` carries the
 node displacement ``d_s``, read as the element's mean displacement, and a uniform
 traction ``lambda_s``. The frame tractions are self-equilibrated,
 ``lambda = P beta``, with ``P`` an orthonormal basis of the ``12 n - 3`` piecewise

@@ -8,12 +8,12 @@ displacement of a material point ``c`` of body ``b`` is
 
 with the arm ``a = c - X_b``: the linearised form of eq. (15), which is (17a)
 written with the standard sign convention (the paper's printed (15)/(17a) mix
-signs; ``docs/design.md``, "Corrections to the paper"). The jump at contact ``c`` between bodies ``i`` and ``j``
+signs; ``docs/theory.md``, "Corrections to the paper"). The jump at contact ``c`` between bodies ``i`` and ``j``
 with unit normal ``n`` (from ``i`` to ``j``) and tangent ``t = (-n_y, n_x)`` is
 
     Delta_e = e . (u_j(c) - u_i(c)),  e in {n, t},
 
-so ``Delta_n > 0`` is opening (tension positive, ``docs/design.md``, "Conventions"). For two
+so ``Delta_n > 0`` is opening (tension positive, ``docs/theory.md``, "Conventions"). For two
 disks, ``a_i = r_i n`` and ``a_j = -r_j n`` and this reduces to
 ``Delta_t = t . (u_j - u_i) - r_i phi_i - r_j phi_j``. A rigid motion of all
 bodies gives ``Delta = 0`` exactly.

@@ -3,7 +3,7 @@
 Rows of equal disks of radius ``R`` touching their neighbours: row spacing
 ``sqrt(3) R``, odd rows shifted by ``R``. Every interior disk has six contacts at
 angles ``k pi / 3``. This is the lattice whose effective moduli have the closed
-form of :func:`jaxdem.solve.lattice_moduli` (``docs/design.md``, "Exact answers").
+form of :func:`jaxdem.solve.lattice_moduli` (``docs/theory.md``, "Exact answers").
 """
 
 from __future__ import annotations

@@ -3,7 +3,7 @@
 A bonded-particle material is a packing procedure as much as a set of bond values.
 Specimens relaxed against walls are two materials, a dense core and a loose,
 anisotropic skin at every wall, and an opening cut by whole disks leaves a soft,
-low-coordination rim (``docs/design.md``, "Packings and specimens"). So every specimen of a material here is
+low-coordination rim (``docs/theory.md``, "Packings and specimens"). So every specimen of a material here is
 cut from a packing that had no walls: :func:`~jaxdem.geometry.random_periodic_cell`
 (same fraction, dispersity and generator), cut by disk *centres*, then cleaned of disks
 with fewer than ``min_bonds`` bonds (gaps up to ``bond_gap`` mean radii) and of the
@@ -234,7 +234,7 @@ def tunnel_specimen(n: int, hole: float, bond_gap: float, seed: int = 0, fractio
     ``r + GRIP`` of its cut line). The disks outside the cell are its periodic images.
     Without this offset the centre cut makes the opening act larger and the block
     shorter and narrower (the scaled model's invert then reads 20 % low at 5 mm disks,
-    ``docs/design.md``, "Packings and specimens"). Disks with fewer than ``min_bonds`` bonds are removed.
+    ``docs/theory.md``, "Packings and specimens"). Disks with fewer than ``min_bonds`` bonds are removed.
     ``box`` and ``radius`` are the cut, ``offsets`` how far it lies outside the nominal
     square and opening (:meth:`Specimen.nominal`)."""
     packing, cell = random_periodic_cell(n, fraction, dispersity=DISPERSITY, seed=seed)

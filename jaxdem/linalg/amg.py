@@ -120,7 +120,7 @@ def _short_spectral_radius():
     up to six restarted Arnoldi cycles of 15 steps, the larger part of the set-up. One
     cycle of ``RHO_STEPS`` steps (its own routine, no restart) comes within 5 % below the
     converged value; raised by ``RHO_MARGIN``, it gives the same CG iterations at a third
-    of the estimate's cost (``docs/design.md``, "Solvers"). pyamg looks the routine up in
+    of the estimate's cost (``docs/theory.md``, "Solvers"). pyamg looks the routine up in
     its module at call time, so it is swapped there for the set-up only. pyamg is
     imported here, on first use: it is slow to import."""
     import pyamg.aggregation.smooth as smooth
@@ -143,7 +143,7 @@ def setup_hierarchy(A, near_null, block: int):
     candidate improvement (relaxation sweeps on them) is skipped. Afterwards every level
     is converted to CSR, for :class:`VCycle`'s point-wise smoothing (5x cheaper than
     pyamg's block sweep). Energy-minimising prolongators and evolution strength save
-    iterations but cost more set-up than they save (``docs/design.md``, "Solvers")."""
+    iterations but cost more set-up than they save (``docs/theory.md``, "Solvers")."""
     import pyamg
 
     A = scipy.sparse.csr_matrix(A)
@@ -180,7 +180,7 @@ class VCycle:
     the contact forces drift from the direct solve's. GMRES (non-symmetric tangents) gets
     float64: its Arnoldi residual estimate assumes a linear preconditioner, and with a
     float32 cycle it stops short of the true residual. The measurements behind these
-    choices are in ``docs/design.md``, "Solvers"."""
+    choices are in ``docs/theory.md``, "Solvers"."""
 
     def __init__(self, ml, dtype=None):
         if dtype is None:

@@ -14,7 +14,7 @@ equilibrium (eq. 19) is ``B^T (N, Q) = f_ext + reactions``, i.e.
 
 DOFs per body: ``(u_x, u_y, phi)`` with rotations, ``(u_x, u_y)`` without (the
 paper allows it; it is exact only when ``k_t = 0`` or the scene has no rotation
-to transmit, ``docs/design.md``, "Corrections to the paper"). Global DOF ``b * dpb + k``.
+to transmit, ``docs/theory.md``, "Corrections to the paper"). Global DOF ``b * dpb + k``.
 
 Units and scaling: arrays of :class:`SPFCParams` are in the user's units; the
 solver works in units of ``length`` (the mean disk radius) and ``k_ref`` (the mean
@@ -140,7 +140,7 @@ class SPFCSystem(eqx.Module):
 
 
 def solver_units(kn, mask, length: float, dpb: int, xp=jnp):
-    """The units the SPFC solvers work in (``docs/design.md``, "Conventions"): ``(k_ref,
+    """The units the SPFC solvers work in (``docs/theory.md``, "Conventions"): ``(k_ref,
     force_unit)``, ``k_ref`` the mean ``k_n`` over the active contacts (``mask`` 1 or
     True) and ``force_unit`` ``(dpb,)`` the force and moment units ``k_ref L`` and
     ``k_ref L^2`` (``L = length``), in ``kn``'s dtype. ``xp``: ``jax.numpy`` inside the

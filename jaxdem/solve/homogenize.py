@@ -1,7 +1,7 @@
 """Effective elastic moduli of SPFC assemblies.
 
 - :func:`lattice_moduli`: the closed form for a regular triangular lattice of
-  equal disks with rotations free (``docs/design.md``, "Exact answers"), 2D moduli (force per
+  equal disks with rotations free (``docs/theory.md``, "Exact answers"), 2D moduli (force per
   length): ``E = 2 sqrt(3) k_n (k_n + k_t) / (3 k_n + k_t)``,
   ``nu = (k_n - k_t) / (3 k_n + k_t)``.
 - :func:`periodic_moduli`: the numerical homogenisation of any periodic cell.

@@ -20,7 +20,7 @@ into the compiled program).
   form one ``jax.Array`` sharded along the realisation axis of a 1D
   :class:`jax.sharding.Mesh` (``NamedSharding``). Realisations never communicate, so
   this needs no SPMD partitioning (one program per device, not one ``shard_map``
-  program: ``docs/design.md``, "Monte Carlo"). On one host that is several GPUs, or
+  program: ``docs/theory.md``, "Monte Carlo"). On one host that is several GPUs, or
   CPU devices forced with ``XLA_FLAGS=--xla_force_host_platform_device_count=K``;
   ``"all"`` means this process's devices (``jax.local_devices()``);
 - **processes and hosts**: ``part=(i, k)`` computes only the chunks ``i, i + k, ...``.
