@@ -1,4 +1,4 @@
-"""Benchmark: compiling the README's closure over a system, against passing the system as an argument.
+"""Benchmark: compiling the getting-started example's closure over a system, against passing the system as an argument.
 
 ``jax.jit(jax.value_and_grad(lambda kn: solve_static(system, ...).displacement[:, 1].sum()))``
 closes over ``system``: its arrays become constants of the program. Measured per lattice

@@ -2,10 +2,10 @@
 
 Runs, each in a fresh process with stderr captured:
 
-1. the README's Python study (the 2 139-disk Brazilian lattice disc, dense flexibility)
+1. the manual's Python study (docs/guide/montecarlo.md) (the 2 139-disk Brazilian lattice disc, dense flexibility)
    with ``n = 16``: two ``run_study`` calls of the same shapes (another seed), then a
    third with other Weibull parameters;
-2. the README's study command ``python -m calibration study`` (tension strips 6-24 wide)
+2. the manual's study command ``python -m calibration study`` (tension strips 6-24 wide)
    with ``--n 32``, with the persistent compilation cache off, then twice with it on
    (cold, warm).
 

@@ -10,7 +10,8 @@ with it, elastic and through failure; a killed run resumes each fit from its che
 ``DIR``.
 
 ``python -m calibration study --out DIR [--specimen tension|brazilian] [--sizes 6,10,16,24]
-[--modulus M] [--n N] [--devices all] [--scheduler tcp://HOST:8786]``: the Monte Carlo
+[--modulus M] [--n N] [--devices all] [--scheduler tcp://HOST:8786 | tls://HOST:8786
+--tls-ca-file CA.pem --tls-cert CERT.pem --tls-key KEY.pem]``: the Monte Carlo
 size-effect study (:mod:`calibration.studies.size_effect`), on a Dask cluster with
 ``--scheduler``; a killed study resumes from ``DIR/store``.
 
@@ -37,11 +38,11 @@ from calibration.studies.rve import CELL_SIZES, STRENGTH_SIZES, run_rve
 from calibration.studies.size_effect import StudySetup, run_size_effect
 from jaxdem.errors import JaxdemError
 from jaxdem.io import compile_cache
-from jaxdem.stochastic.dask_backend import connect
+from jaxdem.stochastic.dask_backend import connect, tls_files
 
 
-def main(argv=None) -> int:
-    """The command line (module docstring); returns the exit status."""
+def build_parser() -> argparse.ArgumentParser:
+    """The ``python -m calibration`` argument parser (also read by the manual's CLI page)."""
     parser = argparse.ArgumentParser(prog="python -m calibration", description=__doc__.split("\n")[0])
     parser.add_argument("--no-compile-cache", action="store_true",
                         help="do not keep compiled programs on disk (jaxdem.io.compile_cache)")
@@ -67,11 +68,20 @@ def main(argv=None) -> int:
     study.add_argument("--devices", choices=("one", "all"), default="one",
                        help="shard the realisations over all JAX devices")
     study.add_argument("--scheduler", default=None,
-                       help="run the chunks on a Dask cluster: its scheduler's address (tcp://HOST:8786)")
+                       help="run the chunks on a Dask cluster: its scheduler's address (tcp://HOST:8786, "
+                       "or tls://HOST:8786 with the three --tls-* files)")
+    study.add_argument("--tls-ca-file", type=Path, default=None, help="TLS: the cluster's CA certificate (PEM)")
+    study.add_argument("--tls-cert", type=Path, default=None, help="TLS: this client's certificate (PEM)")
+    study.add_argument("--tls-key", type=Path, default=None, help="TLS: this client's private key (PEM)")
     rve = sub.add_parser("rve", help="E, nu, UCS and BTS against specimen size over packings (representative sizes)")
     rve.add_argument("--out", type=Path, default=Path("out/rve"))
     rve.add_argument("--small", action="store_true", help="two sizes per property, two packings (as in the tests)")
-    args = parser.parse_args(argv)
+    return parser
+
+
+def main(argv=None) -> int:
+    """The command line (module docstring); returns the exit status."""
+    args = build_parser().parse_args(argv)
 
     compile_cache.enable(args.no_compile_cache)
     if args.command == "rve":
@@ -130,7 +140,7 @@ def _study(args) -> int:
     try:
         client = None
         if args.scheduler:
-            client = connect(args.scheduler)
+            client = connect(args.scheduler, tls=tls_files(args.tls_ca_file, args.tls_cert, args.tls_key))
         run_size_effect(setup, args.out, devices="all" if args.devices == "all" else None, client=client)
     except JaxdemError as exc:
         print(f"error: {exc}", file=sys.stderr)

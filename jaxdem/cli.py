@@ -36,7 +36,7 @@ SCENE_HELP = """A scene is a TOML file; `model = "spfc"` (default: disks, [packi
 [[walls]], [[disks]]) or `model = "fhem"` ([mesh], [material], [[faces]]). Optional
 for both: [gravity], [eigenforces] / [eigenstrain], [solver], and [law] with
 [increments] for an incremental run with contact laws (proportional load path).
-What a scene leaves out is not computed. The schema is in the README ("Scenes")."""
+What a scene leaves out is not computed. The schema is in the manual (docs/guide/scenes.md)."""
 
 
 def demo_packing():
@@ -72,7 +72,8 @@ def _plot(folder: Path, figures, increment: int) -> str:
     return "wrote " + ", ".join(str(p) for p in made)
 
 
-def main(argv=None) -> int:
+def build_parser() -> argparse.ArgumentParser:
+    """The ``jaxdem`` command's argument parser (also read by the manual's CLI page)."""
     parser = argparse.ArgumentParser(prog="jaxdem", description="Differentiable static DEM in JAX: the static "
                                      "particle flow code (SPFC) and the free hexagon element method (FHEM).",
                                      epilog=SCENE_HELP, formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -105,6 +106,12 @@ def main(argv=None) -> int:
     p_report.add_argument("--full", action="store_true", help="the full sizes (minutes) instead of the small ones")
     p_demo = sub.add_parser("demo", help="run the shipped example (random packing between platens)")
     p_demo.add_argument("--out", type=Path, default=Path("out/demo"), help="output folder (default out/demo)")
+    return parser
+
+
+def main(argv=None) -> int:
+    """The ``jaxdem`` command; returns the exit status."""
+    parser = build_parser()
     args = parser.parse_args(argv)
 
     compile_cache.enable(args.no_compile_cache)

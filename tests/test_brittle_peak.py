@@ -112,7 +112,7 @@ def test_rigid_motion_of_every_disk_loads_nothing():
 def test_peak_equals_the_incremental_hard_law(kind, law, seed, monkeypatch):
     """The hard law (``tan_phi_r = tan_phi``, the paper's secant iteration) on a path
     resolved to 0.5 % of the peak strain and run as far past the peak as the search,
-    against the search (holonomic friction). Measured on seeds 0-3 (README): -0.01 % to
+    against the search (holonomic friction). Measured on seeds 0-3 (docs/guide/solvers.md): -0.01 % to
     -0.40 % (the path's resolution), one case +1.8 %; a coarse path that loses
     equilibrium early reads lower (-19 % on one, -0.06 % at 0.1 % increments)."""
     import calibration.lab.virtual_lab as lab

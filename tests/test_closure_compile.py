@@ -1,6 +1,6 @@
 """A system closed over by a jitted function costs no constant folding.
 
-The README's pattern, ``jax.jit(jax.value_and_grad(lambda kn: solve_static(system, ...)))``,
+The getting-started example's pattern, ``jax.jit(jax.value_and_grad(lambda kn: solve_static(system, ...)))``,
 makes every array of ``system`` a constant of the program. Index work on constants (a
 gather of the free mask by the pattern's rows) is then folded by XLA at compile time,
 element by element: seconds at 10^6 DOF. ``reduce_to_free`` does that work on the host

@@ -15,7 +15,7 @@ from calibration.jobs.main_job import SMALL, run_main_job
 from calibration.lab.material import LAB
 from calibration.lab.scaled_model import Tunnel, TunnelFailure, tunnel_twin
 
-pytestmark = pytest.mark.slow  # the slow tier (README, "Tests")
+pytestmark = pytest.mark.slow  # the slow tier (docs/development.md, "Tests")
 
 QUANTITIES = ("E", "nu", "UCS", "tensile strength", "Brazilian peak", "crown_uy", "invert_uy", "convergence", "load",
               "first crack load", "peak load")

@@ -8,7 +8,7 @@ import nbformat
 import pytest
 from nbclient import NotebookClient
 
-pytestmark = pytest.mark.slow  # the slow tier (README, "Tests")
+pytestmark = pytest.mark.slow  # the slow tier (docs/development.md, "Tests")
 
 
 FOLDER = Path(__file__).parent.parent / "notebooks"

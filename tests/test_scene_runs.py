@@ -248,7 +248,7 @@ def test_linear_fhem_scene_balances_its_loads(tmp_path):
     """A VEM plate with a hole under its weight and a top traction: the scene is solve_fhem
     of the same system, and the support reactions balance traction plus weight (the cells'
     area) to round-off. (BEM cells would not: their body-force resultant is 4 % too large,
-    see the README's FHEM section.)"""
+    see docs/guide/fhem.md.)"""
     scene = load_scene(_write(tmp_path, FHEM_PLATE))
     sol = scene.solve()
     mesh = scene.mesh

@@ -55,7 +55,7 @@ def fit_fhem_strengths(uniaxial, brazilian, E, nu, ucs, bts, tan_phi, shear_brea
                        bracket=(0.3, 30.0), tol=1e-2, max_iter=20, log=None):
     """``(tensile, cohesion, ratio reached, evaluations)`` of the interfaces that give the
     lab's ``ucs`` and ``bts`` as the mean strengths of the ``uniaxial`` and ``brazilian``
-    tests (sequences of :class:`FHEMTest`, e.g. several orientations): ``c / T`` by
+    tests (sequences of :class:`~calibration.lab.fhem.FHEMTest`, e.g. several orientations): ``c / T`` by
     regula falsi in ``log(c / T)`` on ``log(UCS / BTS)`` (which rises with it) within
     ``bracket`` until the ratio is within ``tol`` (default 1 %: the peaks are resolved to
     1 % of their strain, so the ratio moves in steps of that order), then ``T`` by the

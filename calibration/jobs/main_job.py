@@ -18,7 +18,7 @@ cracks), which stops once the load has fallen 30 % below its peak:
    (rectangles between glued platens, at their peak) and the mean direct tensile strength
    (the same rectangles pulled apart, at their peak) are the lab's. Scaling both strengths
    scales every peak (the break sequence is unchanged), so UCS / tensile strength depends
-   on ``N+ / c`` alone: a scan of :attr:`~calibration.lab.material.Material.ratios` starts
+   on ``N+ / c`` alone: a scan of ``Material.ratios`` starts
    the fit, whose Levenberg-Marquardt steps take the gradient of the ensemble means (one
    adjoint solve per peak: :class:`~calibration.lab.strength.StrengthEnsemble`);
 3. ``disc``: the Brazilian disc at the fitted law, its peak against the lab's BTS and its

@@ -91,7 +91,7 @@ class Material:
 
     def periodic_cell(self, seed: int | None = None, reach: float | None = None, n: int | None = None):
         """``(topology, origin)``: the contact topology of the periodic cell of ``n`` disks
-        (default :attr:`cell`; mean radius 1; the moduli are scale-free), of the first seed
+        (default ``cell``; mean radius 1; the moduli are scale-free), of the first seed
         unless ``seed`` is given, bonded across gaps up to ``reach`` mean radii (default
         :attr:`bond_reach`)."""
         cell, origin = specimen("cell", n or self.cell, self.seeds[0] if seed is None else seed, self.bond_gap,
@@ -108,7 +108,7 @@ class Material:
 
 
 def specimen_statistics(material: Material, specimens: dict) -> dict:
-    """``{name: packing_statistics}`` of the named specimens (``Specimen``s; the interior
+    """``{name: packing_statistics}`` of the named specimens (:class:`~jaxdem.geometry.specimens.Specimen` objects; the interior
     from :meth:`~jaxdem.geometry.Specimen.interior`)."""
     return {name: jd.geometry.packing_statistics(s.packing, material.bond_gap, cell=s.cell, interior=s.interior())
             for name, s in specimens.items()}

@@ -159,9 +159,9 @@ def zone(point, tunnel: Tunnel) -> str:
 class TunnelFailure:
     """A twin of the scaled model (:func:`tunnel_twin`) with brittle bonds to every neighbour
     within ``reach`` mean radii (a broken bond across a gap wider than ``closing_gap`` mean
-    radii stays open), the top platen moved down: :meth:`run` gives its saw-tooth record
+    radii stays open), the top platen moved down: :meth:`TunnelFailure.run` gives its saw-tooth record
     (:class:`~jaxdem.solve.sawtooth.SawToothRecord`: platen travel in m, load in N for the
-    slice, the three displacement gauges), :meth:`peak` and :meth:`first_crack` the loads
+    slice, the three displacement gauges), :meth:`TunnelFailure.peak` and :meth:`TunnelFailure.first_crack` the loads
     of a record as JAX functions of the law (their gradients: one adjoint solve each)."""
 
     def __init__(self, tunnel: Tunnel, twin, reach: float, closing_gap: float):

@@ -237,8 +237,8 @@ class StrengthEnsemble:
     specimens of several packings of one material (:func:`specimen_ensemble`: padded to
     one shape, stacked, run under one ``lax.map``): ``ensemble(kn, kt, tensile, cohesion,
     tan_phi)`` gives the ``(K,)`` strengths, a jitted function whose gradient (of their mean, say) is ``K``
-    adjoint solves; :meth:`info` the members' :class:`~jaxdem.solve.brittle_peak.PeakInfo`
-    (breaks, bracketed, the saw-tooth curves); :meth:`run` both."""
+    adjoint solves; :meth:`StrengthEnsemble.info` the members' :class:`~jaxdem.solve.brittle_peak.PeakInfo`
+    (breaks, bracketed, the saw-tooth curves); :meth:`StrengthEnsemble.run` both."""
 
     def __init__(self, specimens, kind: str, bond_gap: float, steps: int = 400, joint=(1, 0.0), closing_gap=None):
         self.stacked = specimen_ensemble(specimens, kind, bond_gap, steps, joint, closing_gap)

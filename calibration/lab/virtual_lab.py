@@ -221,7 +221,7 @@ class PlatenTest:
     Calls then run ``rising`` equal increments to ``window[0] * travel`` and fine ones of
     ``resolution * travel`` to ``window[1] * travel``: the peak is resolved to
     ``resolution`` of its strain as long as the parameters keep it inside the window
-    (:meth:`bracketed` tells; locate again if not). The peak load (:meth:`peak`) is the
+    (:meth:`bracketed` tells; locate again if not). The peak load (:meth:`PlatenTest.peak`) is the
     largest load over the converged increments: a brittle specimen loses equilibrium
     there, and the run stops once the load has dropped past it. With ``capacity`` and
     ``length`` (:func:`platen_system`), tests of one ensemble padded to one shape share
@@ -267,7 +267,7 @@ class PlatenTest:
         most :data:`RECENTRE` times: a high ``c / N+`` puts the peak far from the coarse
         estimate); ``strength`` is the largest of the fine runs' and ``broken`` the share of
         the elements with a strength broken at it. ``gap``: installation gaps
-        (:func:`squeeze`). Leaves :attr:`travel` alone."""
+        (:func:`squeeze`). Leaves ``travel`` alone."""
         if strain_unit is None:
             strain_unit = self.failure_strain(kn, jnp.max(jnp.asarray(tensile)), jnp.max(jnp.asarray(cohesion)))
         steps = len(self.fractions) - 1

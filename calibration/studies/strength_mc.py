@@ -79,7 +79,7 @@ def strength_measures(update, key, specimen, kn, kt, tensile, cohesion, tan_phi,
 
 def ensemble_realisation(kn, kt, tensile, cohesion, tan_phi, correlation_length: float | None = None):
     """``(realise, shared)`` for :func:`jaxdem.stochastic.driver.run_study` with the stacked
-    :func:`specimen_ensemble` as its batched input, ``realise(key, specimen, *shared)``:
+    :func:`~calibration.lab.strength.specimen_ensemble` as its batched input, ``realise(key, specimen, *shared)``:
     realisation ``i`` loads packing ``i`` with a fresh strength field (arguments as
     :func:`strength_realisation`; a correlated field is factorised per realisation, at
     its packing's contact points). Each realisation factorises its own assembly (no

@@ -3,7 +3,7 @@
 For a unit point force in direction ``i`` at the source ``x``, the displacement
 and traction in direction ``k`` at the field point ``y`` (outward normal ``n``)
 are, with ``r = y - x``, ``r_i' = r_i / |r|`` and ``dr/dn = r' . n``
-(Brebbia, Telles & Wrobel, plane strain):
+(Brebbia, Telles & Wrobel, plane strain)::
 
     u*_ik = A [ M delta_ik ln(|r| / rho) - r_i' r_k' ],
         A = -1 / (8 pi mu (1 - nu)),  M = 3 - 4 nu,

@@ -14,7 +14,7 @@ outward normal ``n``. Put ``r = y - x = xi t + h n`` with ``h = n . (m - x)`` an
     theta = [atan(xi / h)] = atan2(h (xi2 - xi1), h^2 + xi1 xi2),
 
 the angle the segment subtends at ``x``. That form is continuous through
-``h = 0``, where it is 0 for collinear segments. The geometric moments are
+``h = 0``, where it is 0 for collinear segments. The geometric moments are::
 
     I_ln = int ln R       = [xi ln R - xi] + h theta
     I_tt = int xi^2 / R^2 = (xi2 - xi1) - h theta
@@ -25,7 +25,7 @@ the angle the segment subtends at ``x``. That form is continuous through
     J_nn = int h^3 / R^4    = [ h xi / (2 R^2)] + theta / 2
     L    = int xi / R^2     = [ln R]
 
-and with ``S_ab = a_i b_k + ...`` they give
+and with ``S_ab = a_i b_k + ...`` they give::
 
     int u*_ik = A [M delta_ik (I_ln - 2 l ln rho) - (t t I_tt + (t n + n t) I_tn + n n I_nn)_ik]
     int p*_ik = B [(1 - 2 nu) delta_ik theta + 2 (t t J_tt + (t n + n t) J_tn + n n J_nn)_ik

@@ -4,7 +4,7 @@ virtual element (VEM) on the same edge-midpoint DOFs as the BEM hexagon.
 The DOFs are those of :mod:`jaxdem.elements.bem_hexagon`: one displacement per
 boundary element (``n`` per edge, counter-clockwise, ``(u_x, u_y)``), read as the
 element's mean displacement. The uniform strain of a displacement field follows
-from them exactly by the divergence theorem:
+from them exactly by the divergence theorem::
 
     eps(u) = sym( 1/|Omega| sum_s L_s u_s (x) n_s ),
 

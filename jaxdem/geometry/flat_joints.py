@@ -73,7 +73,7 @@ class FlatJoints:
         """Element values from a quantity per unit width of the joint (a stiffness per
         unit length, as the flat joint's ``k_n`` per unit area in PFC): ``value 2 lambda r
         / m``, so that wider joints are stiffer; ``width`` (``lambda``, default
-        :attr:`width`) may be traced (differentiable). Wall contacts keep ``value``."""
+        ``width``) may be traced (differentiable). Wall contacts keep ``value``."""
         width = self.width if width is None else width
         wall = self.radius == 0.0
         return jnp.where(wall, 1.0, 2.0 * width * self.radius) * self.share * jnp.asarray(value)
@@ -107,8 +107,8 @@ class FlatJoints:
         return self.per_joint(self.share * np.asarray(intact, dtype=np.float64))
 
     def widened(self, system, width):
-        """``system`` (built on :attr:`topology`) at the radius multiplier ``width``
-        instead of :attr:`width` (:func:`widen`)."""
+        """``system`` (built on ``topology``) at the radius multiplier ``width``
+        instead of ``width`` (:func:`widen`)."""
         return widen(system, self.lever, width, self.width)
 
 
@@ -138,7 +138,7 @@ def widen(system, lever, width, reference: float):
     """``system``, built with its joints at radius multiplier ``reference``, moved to
     ``width``: only the normal rows' rotation columns change, by ``(width - reference)
     lever`` (module docstring), so this is exact and differentiable in ``width``
-    (``lever``: :attr:`FlatJoints.lever`, padded with zeros to the system's slots)."""
+    (``lever``: ``FlatJoints.lever``, padded with zeros to the system's slots)."""
     if not system.rotations:
         return system  # without rotations the element points carry no lever arm
     dpb = system.dpb

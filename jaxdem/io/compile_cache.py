@@ -6,7 +6,7 @@ disk and a later run of the same program loads instead of compiling. On by defau
 the command lines, in ``~/.cache/jaxdem/xla`` (or ``$JAXDEM_COMPILE_CACHE``); opt out
 with ``--no-compile-cache`` or ``JAXDEM_COMPILE_CACHE=off``. Programs with host
 callbacks (the CHOLMOD and AMG solves) are not cacheable by JAX and are compiled as
-before; the README gives what the cache saves on the main job and the study commands.
+before; docs/guide/montecarlo.md gives what the cache saves on the main job and the study commands.
 The library itself never turns it on: that stays the caller's choice.
 """
 

@@ -22,7 +22,7 @@ Two paths share one hierarchy:
   ``lax.custom_linear_solve(symmetric=True)``: the gradient is one adjoint solve with
   the same hierarchy. Under ``vmap`` the batch members are solved one after another,
   on one hierarchy.
-- ``"amg_jax"`` (device, GPU-capable): :func:`attach_amg` turns the hierarchy into
+- ``"amg_jax"`` (device, GPU-capable): :func:`~jaxdem.solve.amg_system.attach_amg` turns the hierarchy into
   arrays on the system's pattern (:class:`AMGHierarchy`); the V-cycle (Chebyshev
   smoothing on the Jacobi-scaled operator, dense coarse solve) runs in JAX as the
   preconditioner of ``jax.scipy.sparse.linalg.cg`` on the *current* matrix. Its

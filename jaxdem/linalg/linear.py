@@ -13,7 +13,7 @@ Three backends, chosen in one place (:func:`linear_solve`):
   sparse mat-vec, for symmetric positive definite ``K``. JAX's ``cg`` is built on
   ``lax.custom_linear_solve``, so its gradient is again an (iterative) adjoint
   solve. Convergence is checked: the true relative residual is returned and the
-  caller turns a miss into :class:`SingularAssemblyError`.
+  caller turns a miss into :class:`~jaxdem.errors.SingularAssemblyError`.
 
 - ``"amg"`` (default on CPU for symmetric systems whose pattern knows its rigid-body
   modes, where the cost model :data:`COST_MODEL` predicts it faster than CHOLMOD):

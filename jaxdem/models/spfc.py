@@ -159,7 +159,7 @@ def spfc_system(topology: ContactTopology, rotations: bool = True, fixed=None, d
     - `rotations`: 3 DOF per body (``True``) or 2 (``False``).
     - `fixed`: ``(n_bodies, dpb)`` boolean mask of prescribed DOFs. Default: every
       wall DOF prescribed, every disk DOF free.
-    - `dtype`: ``jnp.float64`` (default) or ``jnp.float32`` (see the README for where
+    - `dtype`: ``jnp.float64`` (default) or ``jnp.float32`` (see docs/guide/conventions.md for where
       float32 is accurate enough; the KLU backend is float64 only).
     - `length`: the solver's length unit (default: the mean disk radius); systems of
       different packings stacked for one ``vmap`` need the same one.

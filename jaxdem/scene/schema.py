@@ -100,6 +100,8 @@ def choice(table, key, where, options, default):
 
 
 def flag(table, key, where, default: bool) -> bool:
+    """The boolean ``table[key]`` (``default`` when absent); any other type is a
+    :class:`~jaxdem.errors.SceneError` that names ``where.key``."""
     value = table.get(key, default)
     if not isinstance(value, bool):
         raise SceneError(f"{where}.{key} must be true or false, got {value!r}")

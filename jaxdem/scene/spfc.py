@@ -3,7 +3,7 @@
 A scene decides what is compiled: without ``[gravity]`` no body-force term is
 traced, without ``[eigenforces]`` no eigenforce term, with ``rotations = false``
 the system has 2 DOF per body. The schema (all lengths, forces and stiffnesses in
-the user's consistent units) is documented in the README; in short::
+the user's consistent units) is documented in the manual (docs/guide/scenes.md); in short::
 
     [packing]      csv = "file.csv" | yade = "file.txt" | lattice = {nx, ny, radius}
                    | random = {n, fraction, dispersity, distribution, aspect, seed}

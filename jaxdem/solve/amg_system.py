@@ -18,7 +18,7 @@ from jaxdem.solve.static import reduce_to_free, scaled_problem
 
 
 def attach_amg(system, params):
-    """``system`` with the device hierarchy (:class:`AMGHierarchy`) of its reduced
+    """``system`` with the device hierarchy (:class:`~jaxdem.linalg.amg.AMGHierarchy`) of its reduced
     stiffness under ``params`` on its pattern, for ``method="amg_jax"``. SPFC and FHEM
     systems with symmetric matrices; set up on the host from concrete ``params`` once,
     reused by every solve of that system (other stiffnesses included)."""

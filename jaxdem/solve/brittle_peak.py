@@ -8,20 +8,20 @@ peak of the recorded loads is the strength. Here a broken bond is a crack with t
 the incremental runs (:mod:`jaxdem.contact.bond`): open in tension (``residual`` of both
 springs), closed in compression with **Coulomb friction** ``|Q| <= tan(phi_r) |N|``:
 
-======  ===========================================  ======================================
-state   condition (jumps of the crack)                force ``(N, Q)``
-======  ===========================================  ======================================
-open    ``Delta_n >= 0``                              ``r k_n Delta_n, r k_t Delta_t``
-stick   ``Delta_n < 0``, ``k_t |Delta_t| <= mu |N|``   ``k_n Delta_n, k_t Delta_t``
-slip    ``Delta_n < 0``, ``k_t |Delta_t| > mu |N|``    ``k_n Delta_n, s mu |N| + r k_t Delta_t``
-======  ===========================================  ======================================
+=====  ============================================  =========================================
+state  condition (jumps of the crack)                force ``(N, Q)``
+=====  ============================================  =========================================
+open   ``Delta_n >= 0``                              ``r k_n Delta_n, r k_t Delta_t``
+stick  ``Delta_n < 0``, ``k_t |Delta_t| <= mu |N|``  ``k_n Delta_n, k_t Delta_t``
+slip   ``Delta_n < 0``, ``k_t |Delta_t| > mu |N|``   ``k_n Delta_n, s mu |N| + r k_t Delta_t``
+=====  ============================================  =========================================
 
 (``mu = tan(phi_r)``, ``s = sign(Delta_t)``, ``r`` the residual.) Every state is linear
 in the jumps and positively homogeneous, so the state of every crack under the unit
 loading holds for every multiplier, and each step stays one linear problem. The friction
 is *holonomic* (slip measured from the reference configuration, not accumulated along the
 path): that is the one approximation against the incremental hard law, and its cost is
-measured (``tests/test_brittle_peak.py``, README). With ``mu = 0`` the cracks are the
+measured (``tests/test_brittle_peak.py``, docs/guide/solvers.md). With ``mu = 0`` the cracks are the
 frictionless unilateral contacts of :func:`~jaxdem.solve.sequential.sequentially_linear`.
 
 Two halves:

@@ -72,4 +72,10 @@ def solve_fhem(system, params, method: str = "auto") -> FHEMSolution:
 # jitted, one compilation per structure: the solve (used by ``solve_fhem``, the studies and
 # benchmarks) and the mean cell stresses of a solution (``FHEMSystem.cell_stress``)
 solve_fhem_jit = eqx.filter_jit(solve_fhem_static)
-cell_stress = eqx.filter_jit(lambda system, params, U: system.cell_stress(params, U))
+
+
+@eqx.filter_jit
+def cell_stress(system, params, U):
+    """The mean stress ``(n_cells, 3)`` of every cell for the nodal displacements ``U``
+    (:meth:`~jaxdem.models.fhem.FHEMSystem.cell_stress`), jitted once per structure."""
+    return system.cell_stress(params, U)

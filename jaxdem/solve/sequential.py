@@ -3,7 +3,7 @@
 With brittle bonds (hard tension cut-off and Mohr-Coulomb limit, no softening) the
 load path of a linear spring network is a sequence of linear solves: under the unit
 loading (prescribed motion and/or forces) solve the assembly, scale the load by the
-smallest multiplier ``lambda`` that brings one intact bond to its limit,
+smallest multiplier ``lambda`` that brings one intact bond to its limit::
 
     tension:  lambda N = N+                       (N > 0, tension positive)
     shear:    lambda (|Q| + N tan phi) = c        (the Mohr-Coulomb line of eq. 20/21)

@@ -13,7 +13,7 @@ factor, or all lengths, changes nothing but round-off.
 
 :func:`solve` is the checked front end used by scenes and the CLI: it validates
 the parameters, rejects assemblies with unconstrained rigid-body modes before
-solving and turns a failed solve into :class:`SingularAssemblyError`.
+solving and turns a failed solve into :class:`~jaxdem.errors.SingularAssemblyError`.
 """
 
 from __future__ import annotations
@@ -165,7 +165,7 @@ def solve(
 
 def checked_run(run, tol: float, cause: str):
     """Call ``run()`` (a jitted solve returning ``displacement`` and ``residual``) and
-    raise :class:`SingularAssemblyError`, ending with ``cause``, when the sparse LU
+    raise :class:`~jaxdem.errors.SingularAssemblyError`, ending with ``cause``, when the sparse LU
     meets a singular pivot, the displacements are not finite or the residual
     exceeds ``tol``."""
     try:

@@ -30,19 +30,52 @@ CPU type (tested on a 2-worker ``LocalCluster``).
 from __future__ import annotations
 
 import time
+from pathlib import Path
 
 import jax
 import numpy as np
 
+from jaxdem.errors import JaxdemError
 from jaxdem.stochastic.programs import program
 
 
-def connect(client):
-    """A ``distributed.Client`` from a client, a scheduler address (``"tcp://host:8786"``)
-    or a ``LocalCluster``."""
+def tls_files(ca_file=None, cert=None, key=None):
+    """A ``distributed.Security`` for a ``tls://`` scheduler from the three PEM files
+    (the cluster's CA certificate, this client's certificate and its private key), or
+    ``None`` when none is given. Some but not all of them is a :class:`~jaxdem.errors.JaxdemError`,
+    and so is a file that does not exist."""
+    files = {"ca_file": ca_file, "cert": cert, "key": key}
+    given = {k: v for k, v in files.items() if v is not None}
+    if not given:
+        return None
+    if len(given) < 3:
+        missing = ", ".join(k for k in files if k not in given)
+        raise JaxdemError(f"a TLS connection needs the CA file, the certificate and the key; missing: {missing}")
+    for name, path in given.items():
+        if not Path(path).is_file():
+            raise JaxdemError(f"TLS {name} {path} does not exist")
+    from distributed.security import Security
+
+    return Security(tls_ca_file=str(ca_file), tls_client_cert=str(cert), tls_client_key=str(key),
+                    require_encryption=True)
+
+
+def connect(client, tls=None):
+    """A ``distributed.Client`` from a client, a scheduler address (``"tcp://host:8786"``,
+    or ``"tls://host:8786"`` with ``tls`` a ``distributed.Security``, see :func:`tls_files`)
+    or a ``LocalCluster``. A ``tls://`` address without ``tls``, or ``tls`` with a plain
+    ``tcp://`` address, is a :class:`~jaxdem.errors.JaxdemError`: a scheduler speaks plain,
+    unauthenticated TCP unless both sides use TLS."""
     from distributed import Client
 
-    return client if isinstance(client, Client) else Client(client)
+    if isinstance(client, Client):
+        return client
+    if isinstance(client, str):
+        if client.startswith("tls://") and tls is None:
+            raise JaxdemError(f"{client} is a TLS address: give the CA file, certificate and key")
+        if tls is not None and not client.startswith("tls://"):
+            raise JaxdemError(f"TLS files given but {client} is not a tls:// address")
+    return Client(client, security=tls) if tls is not None else Client(client)
 
 
 def run_chunk(realise, key_data, batched, *shared):

@@ -45,6 +45,9 @@ def timed(fn, repeat: int = 3, clear=clear_cache):
 
 
 def fhem_elements(rows=(4, 8, 16), elements=("trefftz", "vem", "bem"), repeat: int = 3) -> list[dict]:
+    """Settlement error against run time of the FHEM cells on the confined column under
+    its weight (:func:`~jaxdem.studies.cases.gravity_column`): one row per element and
+    number of rows, the best of ``repeat`` timed solves."""
     out = []
     for element in elements:
         for r in rows:
@@ -56,6 +59,9 @@ def fhem_elements(rows=(4, 8, 16), elements=("trefftz", "vem", "bem"), repeat: i
 
 
 def spfc_solvers(sizes=(10, 20, 40), methods=("cholesky", "direct", "cg"), repeat: int = 3) -> list[dict]:
+    """Displacement error against run time of the SPFC linear solvers on the affine
+    lattice block (:func:`~jaxdem.studies.cases.affine_block`, exact: u = eps x): one row
+    per method and size, the best of ``repeat`` timed solves."""
     out = []
     for method in methods:
         for n in sizes:
@@ -67,6 +73,9 @@ def spfc_solvers(sizes=(10, 20, 40), methods=("cholesky", "direct", "cg"), repea
 
 
 def smoothing_widths(widths=(0.0, 0.01, 0.1), steps=(25, 50, 100), bonds: int = 8, repeat: int = 2) -> list[dict]:
+    """Strength error against run time of the contact law's smoothing width on a bonded
+    chain of ``bonds`` random strengths (:func:`~jaxdem.studies.cases.bonded_chain`, exact:
+    the weakest bond): one row per width and number of increments."""
     strengths = np.random.default_rng(0).uniform(1.0, 2.0, bonds)
     out = []
     for width in widths:

@@ -164,6 +164,8 @@ def _broken_block(sign: float):
 
 
 def broken_bonds(full: bool) -> list[Cell]:
+    """Stability cells of a block whose every bond is broken: pressed (the contacts close
+    and carry it) and pulled (held only by the residual stiffness)."""
     return [evaluate("all bonds broken", "isotropic compression (contacts closed)", "float64", 1e-8,
                      _broken_block(-1.0)),
             evaluate("all bonds broken", "isotropic expansion (held by the residual stiffness)", "float64", 1e-6,

@@ -5,7 +5,7 @@ root: ``python calibration/examples/granite/make_packings.py [--rebuild]`` (by d
 only the files not shipped yet).
 
 Random packings are chaotic in round-off, so a rebuild on another CPU is another sample
-of the same material, not the same disks: the shipped files are what the README's
+of the same material, not the same disks: the shipped files are what the manual's
 numbers come from, and ``tests/test_material.py`` compares rebuilds with them by their
 statistics."""
 
@@ -41,7 +41,7 @@ def wanted():
 
 def main(rebuild: bool = False):
     """Build the wanted specimens that are not shipped yet (all of them with ``rebuild``:
-    ``--rebuild``; then the README's numbers come from other samples)."""
+    ``--rebuild``; then the manual's numbers come from other samples)."""
     PACKINGS.mkdir(exist_ok=True)
     done = set()
     for kind, n, seed, gap, fraction, shape in wanted():
