@@ -64,6 +64,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import scipy.sparse as sp
+import scipy.sparse.linalg as spla
 
 from jaxdem.contact.bond import RESIDUAL, check_law_values
 from jaxdem.errors import InvalidParameterError, SingularAssemblyError
@@ -81,6 +82,8 @@ DAMAGED_OPEN, DAMAGED_CLOSED = 5, 6  # a softening contact between its teeth (sa
 CASCADE_DROP = 0.3
 MAX_STATE_ITERATIONS = 30  # crack-state iterations per break
 GO_ON_ITERATIONS = 10  # the same where a cycle does not stop the run (saw_tooth_sequence's go_on)
+ABSORB = 32  # permanently open cracks that join the factored matrix at once (saw_tooth_sequence's absorb_open)
+ABSORB_SHARE = 4  # and once they are at least 1 / ABSORB_SHARE of the damaged contacts
 
 
 class PeakState(NamedTuple):
@@ -150,10 +153,9 @@ def clear_cache() -> None:
 
 
 def _factor(K):
-    """A cached CHOLMOD factor of the free-free intact matrix ``K`` (``cholespy``, or
-    SciPy's SuperLU without it); an assembly whose every DOF is prescribed has none."""
+    """A cached CHOLMOD factor of the free-free intact matrix ``K`` (:func:`_cholesky`)."""
     if K.shape[0] == 0:
-        return lambda rhs: np.zeros_like(rhs, dtype=np.float64)
+        return _cholesky(K)
     coo = K.tocoo()
     key = (K.shape[0], coo.nnz, hash(coo.data.tobytes()), hash(coo.row.tobytes()), hash(coo.col.tobytes()))
     with _factor_lock:
@@ -161,25 +163,35 @@ def _factor(K):
         if hit is not None:
             _factors.move_to_end(key)
             return hit
-    if cholesky.available():
-        try:
-            solver = cholesky.cholespy.CholeskySolverD(K.shape[0], coo.row.astype(np.int32), coo.col.astype(np.int32),
-                                                       coo.data.astype(np.float64), cholesky.cholespy.MatrixType.COO)
-        except ValueError as exc:
-            raise SingularAssemblyError("the intact assembly is not positive definite: a mechanism (a disk or a "
-                                        "cluster held by fewer bonds than it has degrees of freedom)") from exc
-
-        def solve(rhs):
-            rhs = np.ascontiguousarray(rhs, dtype=np.float64)
-            x = np.zeros_like(rhs)
-            solver.solve(rhs, x)
-            return x
-    else:  # pragma: no cover - cholespy is a declared dependency
-        solve = sp.linalg.factorized(K)
+    solve = _cholesky(K)
     with _factor_lock:
         _factors[key] = solve
         while len(_factors) > FACTOR_CACHE:
             _factors.popitem(last=False)
+    return solve
+
+
+def _cholesky(K):
+    """``rhs -> K^-1 rhs`` by a CHOLMOD factor of the free-free matrix ``K`` (``cholespy``, or
+    SciPy's SuperLU without it); an assembly whose every DOF is prescribed has none."""
+    if K.shape[0] == 0:
+        return lambda rhs: np.zeros_like(rhs, dtype=np.float64)
+    coo = K.tocoo()
+    if not cholesky.available():  # pragma: no cover - cholespy is a declared dependency
+        return sp.linalg.factorized(K.tocsc())
+    try:
+        solver = cholesky.cholespy.CholeskySolverD(K.shape[0], coo.row.astype(np.int32), coo.col.astype(np.int32),
+                                                   coo.data.astype(np.float64), cholesky.cholespy.MatrixType.COO)
+    except ValueError as exc:
+        raise SingularAssemblyError("the intact assembly is not positive definite: a mechanism (a disk or a "
+                                    "cluster held by fewer bonds than it has degrees of freedom)") from exc
+
+    def solve(rhs):
+        rhs = np.ascontiguousarray(rhs, dtype=np.float64)
+        x = np.zeros_like(rhs)
+        solver.solve(rhs, x)
+        return x
+
     return solve
 
 
@@ -218,6 +230,7 @@ class _Capacitance:
     REFRESH = 64
     REFINE = 8  # refinement steps of a solve before the inverse is recomputed
     ACCURATE = 1e-8  # a refinement step this small, relative to the solution, ends the solve
+    KRYLOV = 40  # GMRES iterations on M before the inverse is recomputed
 
     def __init__(self):
         self.inverse = np.zeros((0, 0))
@@ -263,21 +276,31 @@ class _Capacitance:
 
     def solve(self, G, b):
         """``M^-1 b`` by the kept inverse and iterative refinement against ``M`` itself
-        (``O(k^2)`` a step); where :data:`REFINE` steps do not bring the step below
+        (``O(k^2)`` a step). Where :data:`REFINE` steps do not bring the step below
         :data:`ACCURATE` of the solution (the rank updates have drifted: near-singular
-        changes of many contacts at once), the inverse is recomputed and the solve
-        repeated."""
+        changes of many contacts at once), GMRES on ``M`` preconditioned by the kept inverse
+        takes over (:data:`KRYLOV` iterations, ``O(k^2)`` each); only where that too falls
+        short is the inverse recomputed (``O(k^3)``) and the solve repeated."""
         k = self.D.shape[0]
 
-        def residual(z):
-            return b - z - np.einsum("crs,cs->cr", self.D, (G @ z).reshape(k, 2)).reshape(-1)
+        def apply(z):
+            return z + np.einsum("crs,cs->cr", self.D, (G @ z).reshape(k, 2)).reshape(-1)
+
+        def accurate(z):
+            return np.linalg.norm(self.inverse @ (b - apply(z))) <= self.ACCURATE * np.linalg.norm(z)
 
         z = self.inverse @ b
         for _ in range(self.REFINE):
-            step = self.inverse @ residual(z)
+            step = self.inverse @ (b - apply(z))
             z = z + step
             if np.linalg.norm(step) <= self.ACCURATE * np.linalg.norm(z):
                 return z
+        n = 2 * k
+        M = spla.LinearOperator((n, n), matvec=apply, dtype=np.float64)
+        P = spla.LinearOperator((n, n), matvec=lambda v: self.inverse @ v, dtype=np.float64)
+        z, _ = spla.gmres(M, b, x0=z, M=P, rtol=1e-3 * self.ACCURATE, atol=0.0, restart=self.KRYLOV, maxiter=1)
+        if accurate(z):
+            return z
         self.refresh(G)
         return self.inverse @ b
 
@@ -348,7 +371,8 @@ class _Columns:
 
 def saw_tooth_sequence(asm, solve, stiff, u_p, f, rho, teeth: Teeth, tan_phi, mu, breakable, residual,
                        max_events: int, past_peak: float, reading_row=None, probes=None, go_on: bool = False,
-                       bulk_updates: bool = False, read_in_cascade: bool = False, open_only=None) -> Sequence:
+                       bulk_updates: bool = False, read_in_cascade: bool = False, open_only=None,
+                       absorb_open: bool = False) -> Sequence:
     """The events of a sequentially linear analysis with saw-tooth softening (host).
 
     ``asm`` the jump operator (:class:`_Assembly`), ``solve`` the intact free-free factor,
@@ -372,19 +396,28 @@ def saw_tooth_sequence(asm, solve, stiff, u_p, f, rho, teeth: Teeth, tan_phi, mu
     events. Where more than 8 contacts
     change state at once, the capacitance inverse is recomputed, or with ``bulk_updates``
     updated at rank ``2m`` while they are at most a quarter of the damaged contacts.
-    ``open_only`` ``(nc,)``: contacts that stay open once damaged (:func:`classify`)."""
+    ``open_only`` ``(nc,)``: contacts that stay open once damaged (:func:`classify`). With
+    ``absorb_open`` (SPFC: the intact matrix is ``J_f^T diag(stiff) J_f`` alone), such
+    contacts past their last tooth, whose state can no longer change, leave the Woodbury
+    update once there are :data:`ABSORB` of them and they are at least ``1 / ABSORB_SHARE``
+    of the damaged contacts: they join the factored matrix with their residual springs (one new CHOLMOD
+    factor), and the other damaged contacts' columns are solved again with it. The
+    capacitance then holds only contacts that can still change state, which keeps it
+    small and far from singular (an open crack's residual springs make ``M`` nearly so)."""
     nc = stiff.shape[0]
     open_only = np.zeros(nc, dtype=bool) if open_only is None else np.asarray(open_only, dtype=bool)
     n_teeth = teeth.secant.shape[1]
     kn_s, kt_s = stiff[:, 0], stiff[:, 1]
     jp = asm.J @ u_p
     free = asm.free
-    x0 = solve(f[free] - asm.Jf.T @ (stiff.reshape(-1) * jp))
+    base = stiff.copy()  # the springs of the factored matrix: intact, or residual where a crack is absorbed
+    x0 = solve(f[free] - asm.Jf.T @ (base.reshape(-1) * jp))
     jumps0 = (asm.Jf @ x0 + jp).reshape(nc, 2)
     observe = np.zeros((0, free.size)) if probes is None else np.asarray(probes, dtype=np.float64)
     if reading_row is not None:
         observe = np.vstack([np.asarray(reading_row, dtype=np.float64)[None], observe])
     observed0 = observe @ u_p + observe[:, free] @ x0
+    absorbed = np.zeros(nc, dtype=bool)
     # forces of a rigid motion are round-off: no limit is reached through them
     round_off = 1e-12 * max(kn_s.max(), kt_s.max()) * max(np.abs(x0).max(initial=0.0), np.abs(u_p).max())
 
@@ -414,7 +447,33 @@ def saw_tooth_sequence(asm, solve, stiff, u_p, f, rho, teeth: Teeth, tan_phi, mu
     def member_change(st, c):
         return _change(st, kn_s[c], kt_s[c], mu[c], residual[c], secant_of(c))
 
+    def member_columns(B):
+        """The columns of ``B``'s jump rows under the current factor, into ``JW``, ``OW``, ``G``."""
+        cols = solve(asm.Jf[(2 * B[:, None] + np.arange(2)).reshape(-1)].toarray().T)
+        JW.data[:, : 2 * B.size] = asm.Jf @ cols
+        OW.data[:, : 2 * B.size] = observe[:, free] @ cols
+        rows = (2 * B[:, None] + np.arange(2)).reshape(-1)
+        G[: 2 * B.size, : 2 * B.size] = JW.data[rows, : 2 * B.size]
+
     for e in range(max_events + 1):
+        permanent = open_only[members[:k]] & (tooth[members[:k]] >= n_teeth)
+        if absorb_open and permanent.sum() >= ABSORB and ABSORB_SHARE * permanent.sum() >= k:
+            gone, keep = members[:k][permanent], np.flatnonzero(~permanent)
+            base[gone] = residual[gone, None] * stiff[gone]
+            absorbed[gone], slot[gone] = True, -1
+            solve = _cholesky(asm.stiffness(base.reshape(-1)))
+            x0 = solve(f[free] - asm.Jf.T @ (base.reshape(-1) * jp))
+            jumps0 = (asm.Jf @ x0 + jp).reshape(nc, 2)
+            observed0 = observe @ u_p + observe[:, free] @ x0
+            kept = members[keep].copy()
+            k = kept.size
+            members[:k], state[:k] = kept, state[keep]
+            slot[kept] = np.arange(k)
+            member_columns(kept)
+            capacitance = _Capacitance()
+            if k:
+                capacitance.D = member_change(state[:k], kept)
+                capacitance.refresh(G[: 2 * k, : 2 * k])
         B = members[:k]
         j0 = jumps0[B]
         settled, single, seen = False, False, {state[:k].tobytes()}
@@ -452,7 +511,7 @@ def saw_tooth_sequence(asm, solve, stiff, u_p, f, rho, teeth: Teeth, tan_phi, mu
             # go on from the cycle's last state: the solution of that state, not of the one before it
             z = capacitance.solve(Gk, np.einsum("crs,cs->cr", capacitance.D, j0).reshape(-1))
         jumps = jumps0 - (JW[k] @ z).reshape(nc, 2)
-        F = stiff * jumps
+        F = base * jumps
         F[B] = np.einsum("crs,cs->cr", contact_blocks(state[:k], kn_s[B], kt_s[B], mu[B], residual[B], np,
                                                       secant_of(B)), jumps[B])
         observed = observed0 - OW[k] @ z
@@ -474,14 +533,14 @@ def saw_tooth_sequence(asm, solve, stiff, u_p, f, rho, teeth: Teeth, tan_phi, mu
                 break
             travel = lam[bond]
             if record["load"][-1] > best[0]:
-                crack = np.zeros(nc, dtype=np.int8)
+                crack = np.where(absorbed, OPEN, 0).astype(np.int8)
                 crack[B] = state[:k]
-                best = (record["load"][-1], (e, crack, tooth.copy(), k))
+                best = (record["load"][-1], (e, crack, tooth.copy(), k + int(absorbed.sum())))
         elif read_in_cascade and reading * travel < (1.0 - past_peak) * best[0]:
             bracketed = True  # a snap-back inside a cascade that has already fallen this far below the peak
             break
         # else a snap-back: the contact reaches its limit in the cascade at the travel reached
-        if slot[bond] < 0:  # the contact joins the damaged ones: its columns of J_f K_0^-1 U and of G
+        if slot[bond] < 0:  # the contact joins the damaged ones (an absorbed one never reaches a limit again): its columns of J_f K_0^-1 U and of G
             if k == members.size:
                 members, state = np.concatenate([members, members]), np.concatenate([state, state])
                 G = np.pad(G, ((0, G.shape[0]), (0, G.shape[1])))
@@ -548,7 +607,7 @@ def search(system, kn, kt, tensile, cohesion, tan_phi, tan_phi_r, weights, presc
     teeth = brittle_teeth(full(tensile) / p.force, full(cohesion) / p.force)
     s = saw_tooth_sequence(p.asm, p.solve, p.stiff, p.u_p, p.f, p.rho, teeth, full(tan_phi), full(tan_phi_r),
                            p.breakable, full(residual), max_breaks, past_peak, go_on=go_on, bulk_updates=go_on,
-                           read_in_cascade=go_on, open_only=open_only)
+                           read_in_cascade=go_on, open_only=open_only, absorb_open=True)
     bond, mode = (int(s.contact[s.peak]), int(s.mode[s.peak]))
     return PeakState(s.crack, bond, mode, s.breaks, s.bracketed, s.settled, s.load, s.multiplier, s.iterations)
 
