@@ -400,10 +400,11 @@ def saw_tooth_sequence(asm, solve, stiff, u_p, f, rho, teeth: Teeth, tan_phi, mu
     ``absorb_open`` (SPFC: the intact matrix is ``J_f^T diag(stiff) J_f`` alone), such
     contacts past their last tooth, whose state can no longer change, leave the Woodbury
     update once there are :data:`ABSORB` of them and they are at least ``1 / ABSORB_SHARE``
-    of the damaged contacts: they join the factored matrix with their residual springs (one new CHOLMOD
-    factor), and the other damaged contacts' columns are solved again with it. The
-    capacitance then holds only contacts that can still change state, which keeps it
-    small and far from singular (an open crack's residual springs make ``M`` nearly so)."""
+    of the damaged contacts: they join the factored matrix with their residual springs
+    (one new CHOLMOD factor), and the other damaged contacts' columns are solved again
+    with it. The capacitance then holds only contacts that can still change state, which
+    keeps it small and far from singular (an open crack's residual springs make ``M``
+    nearly so)."""
     nc = stiff.shape[0]
     open_only = np.zeros(nc, dtype=bool) if open_only is None else np.asarray(open_only, dtype=bool)
     n_teeth = teeth.secant.shape[1]
@@ -540,7 +541,8 @@ def saw_tooth_sequence(asm, solve, stiff, u_p, f, rho, teeth: Teeth, tan_phi, mu
             bracketed = True  # a snap-back inside a cascade that has already fallen this far below the peak
             break
         # else a snap-back: the contact reaches its limit in the cascade at the travel reached
-        if slot[bond] < 0:  # the contact joins the damaged ones (an absorbed one never reaches a limit again): its columns of J_f K_0^-1 U and of G
+        # an absorbed contact never reaches a limit again, so a contact without a slot is a new one
+        if slot[bond] < 0:  # the contact joins the damaged ones: its columns of J_f K_0^-1 U and of G
             if k == members.size:
                 members, state = np.concatenate([members, members]), np.concatenate([state, state])
                 G = np.pad(G, ((0, G.shape[0]), (0, G.shape[1])))
