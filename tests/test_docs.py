@@ -43,4 +43,4 @@ def test_every_page_is_in_a_toctree():
                 base = page.parent.relative_to(docs)
                 path = entry[1:] if entry.startswith("/") else (base / entry).as_posix()
                 listed.add(Path(path).as_posix().removeprefix("./"))
-    assert pages <= listed | {p for p in listed}, sorted(pages - listed)
+    assert pages <= listed, sorted(pages - listed)

@@ -17,6 +17,7 @@ import pkgutil
 from pathlib import Path
 
 from sphinx.errors import ExtensionError
+from sphinx.util.nodes import make_refnode
 
 PACKAGES = ("jaxdem", "calibration")
 
@@ -171,8 +172,6 @@ def resolve_reexport(app, env, node, contnode):
             canonical = f"{home}.{qualname}"
             if canonical not in objects:
                 continue
-        from sphinx.util.nodes import make_refnode
-
         return make_refnode(app.builder, node["refdoc"], objects[canonical].docname, canonical, contnode, canonical)
     return None
 

@@ -154,8 +154,6 @@ def clear_cache() -> None:
 
 def _factor(K):
     """A cached CHOLMOD factor of the free-free intact matrix ``K`` (:func:`_cholesky`)."""
-    if K.shape[0] == 0:
-        return _cholesky(K)
     coo = K.tocoo()
     key = (K.shape[0], coo.nnz, hash(coo.data.tobytes()), hash(coo.row.tobytes()), hash(coo.col.tobytes()))
     with _factor_lock:
@@ -411,14 +409,18 @@ def saw_tooth_sequence(asm, solve, stiff, u_p, f, rho, teeth: Teeth, tan_phi, mu
     kn_s, kt_s = stiff[:, 0], stiff[:, 1]
     jp = asm.J @ u_p
     free = asm.free
-    base = stiff.copy()  # the springs of the factored matrix: intact, or residual where a crack is absorbed
-    x0 = solve(f[free] - asm.Jf.T @ (base.reshape(-1) * jp))
-    jumps0 = (asm.Jf @ x0 + jp).reshape(nc, 2)
     observe = np.zeros((0, free.size)) if probes is None else np.asarray(probes, dtype=np.float64)
     if reading_row is not None:
         observe = np.vstack([np.asarray(reading_row, dtype=np.float64)[None], observe])
-    observed0 = observe @ u_p + observe[:, free] @ x0
+    base = stiff.copy()  # the springs of the factored matrix: intact, or residual where a crack is absorbed
     absorbed = np.zeros(nc, dtype=bool)
+
+    def unit_solution():
+        """The unit loading under the factored matrix: free DOFs, every contact's jumps, the probes."""
+        x = solve(f[free] - asm.Jf.T @ (base.reshape(-1) * jp))
+        return x, (asm.Jf @ x + jp).reshape(nc, 2), observe @ u_p + observe[:, free] @ x
+
+    x0, jumps0, observed0 = unit_solution()
     # forces of a rigid motion are round-off: no limit is reached through them
     round_off = 1e-12 * max(kn_s.max(), kt_s.max()) * max(np.abs(x0).max(initial=0.0), np.abs(u_p).max())
 
@@ -450,22 +452,20 @@ def saw_tooth_sequence(asm, solve, stiff, u_p, f, rho, teeth: Teeth, tan_phi, mu
 
     def member_columns(B):
         """The columns of ``B``'s jump rows under the current factor, into ``JW``, ``OW``, ``G``."""
-        cols = solve(asm.Jf[(2 * B[:, None] + np.arange(2)).reshape(-1)].toarray().T)
-        JW.data[:, : 2 * B.size] = asm.Jf @ cols
-        OW.data[:, : 2 * B.size] = observe[:, free] @ cols
         rows = (2 * B[:, None] + np.arange(2)).reshape(-1)
-        G[: 2 * B.size, : 2 * B.size] = JW.data[rows, : 2 * B.size]
+        cols = solve(asm.Jf[rows].toarray().T)
+        JW.data[:, : rows.size] = asm.Jf @ cols
+        OW.data[:, : rows.size] = observe[:, free] @ cols
+        G[: rows.size, : rows.size] = JW.data[rows, : rows.size]
 
     for e in range(max_events + 1):
-        permanent = open_only[members[:k]] & (tooth[members[:k]] >= n_teeth)
+        permanent = open_only[members[:k]] & (tooth[members[:k]] >= n_teeth) if absorb_open else None
         if absorb_open and permanent.sum() >= ABSORB and ABSORB_SHARE * permanent.sum() >= k:
             gone, keep = members[:k][permanent], np.flatnonzero(~permanent)
             base[gone] = residual[gone, None] * stiff[gone]
             absorbed[gone], slot[gone] = True, -1
             solve = _cholesky(asm.stiffness(base.reshape(-1)))
-            x0 = solve(f[free] - asm.Jf.T @ (base.reshape(-1) * jp))
-            jumps0 = (asm.Jf @ x0 + jp).reshape(nc, 2)
-            observed0 = observe @ u_p + observe[:, free] @ x0
+            _, jumps0, observed0 = unit_solution()
             kept = members[keep].copy()
             k = kept.size
             members[:k], state[:k] = kept, state[keep]
