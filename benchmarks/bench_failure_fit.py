@@ -1,6 +1,7 @@
 """Benchmark: the design card's fit on the scaled model's failure record, by gradients.
 
-The record is the main job's own (``reports/main_job/result.json``: the mean first-crack
+The record is that of the main job bonded within one mean radius
+(``bench_reach_material.py --reach 1``, ``reports/reach_1/result.json``: the mean first-crack
 and peak loads of its 8 twins at the calibrated law, their standard errors its
 uncertainty). From a start away from the calibrated law, Levenberg-Marquardt steps fit
 ``log N+`` and ``tan phi`` to it: each evaluation loads every twin through failure at the
@@ -17,18 +18,21 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
 from calibration.fitting.labdata import load_lab
-from calibration.jobs.main_job import GRANITE, predict_failure
+from calibration.jobs.main_job import predict_failure
 from calibration.lab.material import LAB
 from calibration.lab.scaled_model import Tunnel, tunnel_twin
 from jaxdem.stochastic.statistics import mean_and_spread
 
 HERE = Path(__file__).parent
+sys.path.insert(0, str(HERE))
+from bench_reach_material import REACH_1  # noqa: E402
 
 
 def main(argv=None):
@@ -36,13 +40,13 @@ def main(argv=None):
     parser.add_argument("--start", type=float, nargs=2, default=[1.25, 0.65])
     parser.add_argument("--evaluations", type=int, default=5)
     args = parser.parse_args(argv)
-    shipped = json.loads((HERE.parent / "reports" / "main_job" / "result.json").read_text())
+    shipped = json.loads((HERE.parent / "reports" / "reach_1" / "result.json").read_text())
     law = shipped["law"]
     loads = np.array([[r["first_crack"]["load"], r["peak"]["load"]] for r in shipped["failure"]])
     target = loads.mean(axis=0)
     sigma = np.array([mean_and_spread(loads[:, k])[2] for k in range(2)])
     tunnel = Tunnel.of_record(next(t for t in load_lab(LAB) if t.type == "gauges"))
-    material = GRANITE
+    material = REACH_1
     twins = {material.twins[0]: {"specimens": [tunnel_twin(tunnel, material.twins[0], seed, material.bond_gap,
                                                            material.fraction)[0] for seed in material.twin_seeds]}}
     calibrated = np.array([np.log(law["tensile"]), law["tan_phi"]])

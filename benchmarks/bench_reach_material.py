@@ -1,15 +1,19 @@
-"""Benchmark: the main job with bonds reaching two mean radii.
+"""Benchmark: the main job with bonds reaching one or two mean radii.
 
-The main job's material bonds every pair of disks within one mean radius; at a
-representative specimen size its UCS then depends on neither the cohesion nor the
-friction (``bench_strength_size.py``). Bonded within two mean radii, the cohesion sets the
-UCS in one mode. This runs the whole main job (:func:`~calibration.jobs.main_job.run_main_job`,
-every stage, the shipped packings and lab file) with that material: the main job's
-:data:`~calibration.jobs.main_job.GRANITE` with ``reach = 2``, the strength fit started from
-``N+ / c`` in 0.15, 0.2, 0.3 and the fitted bonds read again on 500-disk rectangles. It
-writes the main job's outputs into ``reports/reach_2/`` (checkpoints too: a rerun only
-reports). About 36 minutes on 2 cores, 25 of them the failure stage. Run:
-``python benchmarks/bench_reach_material.py [--out DIR]``.
+The main job's material bonds every pair of disks within 1.6 mean radii. This runs the
+whole main job (:func:`~calibration.jobs.main_job.run_main_job`, every stage, the shipped
+packings and lab file) with the main job's :data:`~calibration.jobs.main_job.GRANITE`
+bonded within ``--reach`` mean radii instead:
+
+- ``1``: the strength fit started from ``N+ / c`` in 0.05, 0.1, 0.2, the fitted bonds read
+  again on 500- and 1 000-disk rectangles. About 6 minutes on 2 cores. Its UCS on the
+  fitted 250-disk rectangles does not hold on larger ones (``bench_strength_size.py``);
+- ``2``: the strength fit started from ``N+ / c`` in 0.15, 0.2, 0.3, the fitted bonds read
+  again on 500-disk rectangles. About 36 minutes on 2 cores, 25 of them the failure stage.
+
+It writes the main job's outputs into ``reports/reach_1/`` or ``reports/reach_2/``
+(checkpoints too: a rerun repeats the unfitted stages only). Run:
+``python benchmarks/bench_reach_material.py --reach 1|2 [--out DIR]``.
 """
 
 from __future__ import annotations
@@ -20,13 +24,18 @@ from pathlib import Path
 
 from calibration.jobs.main_job import GRANITE, run_main_job
 
+REACH_1 = replace(GRANITE, reach=1.0, ratios=(0.05, 0.1, 0.2), checks=(500, 1000))
 REACH_2 = replace(GRANITE, reach=2.0, ratios=(0.15, 0.2, 0.3), checks=(500,))
+MATERIALS = {1: REACH_1, 2: REACH_2}
+REPORTS = Path(__file__).parents[1] / "reports"
 
 
 def main(argv=None):
     parser = argparse.ArgumentParser()
-    parser.add_argument("--out", type=Path, default=Path(__file__).parents[1] / "reports" / "reach_2")
-    run_main_job(parser.parse_args(argv).out, material=REACH_2)
+    parser.add_argument("--reach", type=int, choices=sorted(MATERIALS), required=True)
+    parser.add_argument("--out", type=Path, default=None)
+    args = parser.parse_args(argv)
+    run_main_job(args.out or REPORTS / f"reach_{args.reach}", material=MATERIALS[args.reach])
 
 
 if __name__ == "__main__":

@@ -21,8 +21,8 @@ specimens and law.
   instead of one after another, so the incremental peak depends on the increment until
   the increments resolve the breaks.
 
-Default: 8 packings of 500-disk rectangles, the main job's law (``reports/main_job/result.json``:
-bonds within one mean radius). Writes ``results/strength_paths.json``. Run:
+Default: 8 packings of 500-disk rectangles, the law of the main job bonded within one mean radius
+(``bench_reach_material.py --reach 1``, ``reports/reach_1/result.json``). Writes ``results/strength_paths.json``. Run:
 ``python benchmarks/bench_strength_paths.py [--disks 500] [--located 2] [--located-rising 480]
 [--refine-disks 120] [--refine-members 8] [--rising 6 30 120 480] [--refinement-only]``.
 """
@@ -55,7 +55,7 @@ def main(argv=None):
     parser.add_argument("--rising", type=int, nargs="+", default=[6, 30, 120, 480])
     parser.add_argument("--refinement-only", action="store_true", help="rerun the refinement, keep the rest")
     args = parser.parse_args(argv)
-    law = json.loads((HERE.parent / "reports" / "main_job" / "result.json").read_text())["law"]
+    law = json.loads((HERE.parent / "reports" / "reach_1" / "result.json").read_text())["law"]
     path = HERE / "results" / "strength_paths.json"
     if args.refinement_only:
         result = json.loads(path.read_text())

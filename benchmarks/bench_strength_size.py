@@ -1,8 +1,8 @@
-"""Benchmark: the main job's strengths against the size of the strength specimen, and what
-moves the UCS of a representative one.
+"""Benchmark: the strengths of the material bonded within one mean radius against the size
+of the strength specimen, and what moves the UCS of a representative one.
 
-The main job fits its bonds on 250-disk rectangles. Here the same law
-(``reports/main_job/result.json``) runs the saw-tooth UCS and direct tension
+The main job fits its bonds on 250-disk rectangles. Here the law it fits with bonds within
+one mean radius (``bench_reach_material.py --reach 1``, ``reports/reach_1/result.json``) runs the saw-tooth UCS and direct tension
 (:func:`~calibration.jobs.main_job.strength_ensembles`, the main job's settings) on the
 shipped rectangles of every size in ``--sizes``, 8 packings each. Per size: the peak and
 the first crack of both tests (mean, standard deviation, coefficient of variation and
@@ -13,7 +13,8 @@ A (width / r)^(-beta)`` fitted to each peak
 with one part of the material changed at a time: the cohesion (``N+ / c`` in
 ``--ratios``), the friction (``--tan-phi``), the closing gap (``--closing``, mean radii)
 and the bonds' reach (``--reach``, mean radii; the springs kept, so E moves with it), the
-last also at the ``N+ / c`` of ``--reach-ratios`` (does the cohesion set the UCS there?).
+last also at the ``N+ / c`` of ``--reach-ratios`` (does the cohesion set the UCS there?) and at
+the ``reach:N+/c[:disks]`` of ``--reach-pairs`` (does the UCS hold between sizes there?).
 Writes ``results/strength_size.{json,png}`` after every ensemble and resumes from the
 JSON. Run: ``python benchmarks/bench_strength_size.py``.
 """
@@ -29,12 +30,13 @@ from pathlib import Path
 
 import numpy as np
 
-from calibration.jobs.main_job import GRANITE, strength_ensembles
+from calibration.jobs.main_job import strength_ensembles
 from calibration.lab.virtual_lab import specimen_span
 from jaxdem.stochastic.statistics import mean_and_spread, size_effect_fit
 
 HERE = Path(__file__).parent
 sys.path.insert(0, str(HERE))
+from bench_reach_material import REACH_1  # noqa: E402
 from plots import loglog_curves  # noqa: E402
 
 RESULT = HERE / "results" / "strength_size.json"
@@ -53,7 +55,7 @@ def ensembles(n: int, **change) -> tuple[dict, float]:
     """The main job's strength ensembles (:func:`~calibration.jobs.main_job.strength_ensembles`)
     of the shipped ``n``-disk rectangles, the material's ``reach`` or ``closing_gap``
     replaced by ``change``, and the rectangles' mean width (m)."""
-    material = replace(GRANITE, **change)
+    material = replace(REACH_1, **change)
     rectangles, _ = material.strength_specimens("rectangle", n=n)
     return strength_ensembles(material, rectangles), float(np.mean([specimen_span(r) for r in rectangles]))
 
@@ -62,7 +64,7 @@ def run_size(n: int, law: dict) -> dict:
     """Both tests at ``law`` on the ``n``-disk rectangles."""
     args = (law["kn"], law["kt"], law["tensile"], law["cohesion"], law["tan_phi"])
     built, width = ensembles(n)
-    row = {"disks": n, "width_over_radius": width / GRANITE.mean_radius}
+    row = {"disks": n, "width_over_radius": width / REACH_1.mean_radius}
     for name, ens in built.items():
         t0 = time.perf_counter()
         peaks, info = ens.run(*args)
@@ -76,7 +78,7 @@ def run_size(n: int, law: dict) -> dict:
 
 def run_probe(n: int, law: dict, change: dict) -> dict:
     """Both tests at ``law`` with ``change`` (keys ``ratio`` = N+ / c, ``tan_phi``,
-    ``closing_gap``, ``reach``)."""
+    ``closing_gap``, ``reach``; ``disks`` only names ``n``)."""
     cohesion = law["tensile"] / change["ratio"] if "ratio" in change else law["cohesion"]
     args = (law["kn"], law["kt"], law["tensile"], cohesion, change.get("tan_phi", law["tan_phi"]))
     t0 = time.perf_counter()
@@ -90,6 +92,12 @@ def run_probe(n: int, law: dict, change: dict) -> dict:
     return dict(row, seconds=time.perf_counter() - t0)
 
 
+def pair_change(text: str) -> dict:
+    """``"reach:ratio[:disks]"`` as a probe's change (``disks``: other than ``--probe``)."""
+    reach, ratio, *disks = text.split(":")
+    return {"reach": float(reach), "ratio": float(ratio), **({"disks": int(disks[0])} if disks else {})}
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser()
     parser.add_argument("--sizes", type=int, nargs="+", default=[120, 250, 500, 1000])
@@ -99,8 +107,10 @@ def main(argv=None):
     parser.add_argument("--closing", type=float, nargs="+", default=[1.1])
     parser.add_argument("--reach", type=float, nargs="+", default=[1.4, 2.0])
     parser.add_argument("--reach-ratios", type=float, nargs="+", default=[0.2])
+    parser.add_argument("--reach-pairs", nargs="+",
+                        default=["1.6:0.2", "1.6:0.2:250", "1.6:0.12", "1.6:0.12:250", "1.8:0.2"])
     args = parser.parse_args(argv)
-    law = json.loads((HERE.parent / "reports" / "main_job" / "result.json").read_text())["law"]
+    law = json.loads((HERE.parent / "reports" / "reach_1" / "result.json").read_text())["law"]
     stored = json.loads(RESULT.read_text()) if RESULT.exists() else {}
     fresh = stored.get("law") != law
     sizes = {} if fresh else {int(k): v for k, v in stored.get("sizes", {}).items()}
@@ -114,10 +124,11 @@ def main(argv=None):
             write(law, sizes, args.probe, probes)
     changes = ([{"ratio": r} for r in args.ratios] + [{"tan_phi": p} for p in args.tan_phi]
                + [{"closing_gap": g} for g in args.closing] + [{"reach": r} for r in args.reach]
-               + [{"reach": r, "ratio": q} for r in args.reach for q in args.reach_ratios])
+               + [{"reach": r, "ratio": q} for r in args.reach for q in args.reach_ratios]
+               + [pair_change(text) for text in args.reach_pairs])
     for change in changes:
         if not any(p["change"] == change for p in probes):
-            probes.append(run_probe(args.probe, law, change))
+            probes.append(run_probe(change.get("disks", args.probe), law, change))
             print(f"{change}: UCS {probes[-1]['UCS']['mean'] / 1e6:.1f} MPa", flush=True)
             write(law, sizes, args.probe, probes)
     write(law, sizes, args.probe, probes)
@@ -139,7 +150,7 @@ def write(law, sizes, probe_n, probes) -> None:
               for name in TESTS for what, key in (("peak", "peak"), ("first crack", "first_crack"))}
     if rows:
         loglog_curves(curves, RESULT.with_suffix(".png"), "rectangle width / mean disk radius",
-                      "strength (MPa)", "main job's law: strength against specimen size")
+                      "strength (MPa)", "bonds within one mean radius: strength against specimen size")
 
 
 if __name__ == "__main__":

@@ -2,7 +2,8 @@
 effect it implies.
 
 The main job predicts the scaled model's failure on its coarsest twins (disks of 5 mm mean
-radius). Here the same material (the main job's law, ``reports/main_job/result.json``) is
+radius). Here the material bonded within one mean radius (the law of
+``bench_reach_material.py --reach 1``, ``reports/reach_1/result.json``) is
 loaded through failure (:class:`~calibration.lab.scaled_model.TunnelFailure`, the
 saw-tooth path until the load has fallen 30 % below its peak) on the shipped twins of
 every resolution in ``--radii``, 8 packings each. On a finer twin the bond strengths scale
@@ -31,7 +32,6 @@ from pathlib import Path
 import numpy as np
 
 from calibration.fitting.labdata import load_lab
-from calibration.jobs.main_job import GRANITE
 from calibration.lab.block_stress import stress_factors
 from calibration.lab.material import LAB
 from calibration.lab.scaled_model import ZONES, Tunnel, TunnelFailure, failure_record, tunnel_twin
@@ -39,14 +39,15 @@ from jaxdem.stochastic.statistics import mean_and_spread, size_effect_fit
 
 HERE = Path(__file__).parent
 sys.path.insert(0, str(HERE))
+from bench_reach_material import REACH_1  # noqa: E402
 from plots import loglog_curves  # noqa: E402
 
 RESULT = HERE / "results" / "tunnel_resolution.json"
 
 
 def run_twin(tunnel, radius, seed, law) -> dict:
-    """One twin through failure at the main job's ``law`` with its bonds scaled to ``radius``."""
-    material = GRANITE
+    """One twin through failure at ``law`` with its bonds scaled to ``radius``."""
+    material = REACH_1
     twin, origin = tunnel_twin(tunnel, radius, seed, material.bond_gap, material.fraction)
     tensile, cohesion = material.bonds_at(radius, law["tensile"], law["cohesion"])
     t0 = time.perf_counter()
@@ -103,7 +104,7 @@ def main(argv=None):
     parser.add_argument("--radii", type=float, nargs="+", default=[5e-3, 3.5e-3, 2.5e-3])
     parser.add_argument("--seeds", type=int, default=8)
     args = parser.parse_args(argv)
-    law = json.loads((HERE.parent / "reports" / "main_job" / "result.json").read_text())["law"]
+    law = json.loads((HERE.parent / "reports" / "reach_1" / "result.json").read_text())["law"]
     tests = load_lab(LAB)
     tunnel = Tunnel.of_record(next(t for t in tests if t.type == "gauges"))
     lab = {k: v for t in tests for k, v in t.results.items() if k in ("nu", "UCS", "DTS", "BTS")}

@@ -18,7 +18,7 @@ from calibration.lab.strength import brazilian_specimen
 from calibration.lab.virtual_lab import loading_arc, platen_system
 from jaxdem.errors import InvalidParameterError
 
-LAW = (5.36e10, 1.06e10, 8.56e4, 1.14e6, 0.5)  # kn, kt (N/m), N+, c (N), tan phi: about the main job's bonds
+LAW = (2.49e10, 5.01e9, 5.80e4, 3.59e5, 0.5)  # kn, kt (N/m), N+, c (N), tan phi: about the main job's bonds
 
 
 def _discs():
@@ -53,6 +53,6 @@ def test_the_narrow_arc_localises_the_failure_the_flats_spread():
         tests = [brazilian_specimen(d, GRANITE.bond_reach, MAX_BREAKS, closing, arc=arc) for d in _discs()]
         measures[arc] = disc_measures({"disc": {"tests": tests, "records": [t.record(*LAW, 0.3) for t in tests]}})
     flats, arc = measures[None], measures[DISC_ARC]
-    assert np.all(arc["cracked"] < 0.5 * flats["cracked"])  # measured: 0.09, 0.11 against 0.40, 0.31
-    assert np.all(arc["ratio"] < flats["ratio"])  # 2.3, 1.4 against 17.9, 4.1
+    assert np.all(arc["cracked"] < 0.5 * flats["cracked"])  # measured: 0.20, 0.11 against 0.42, 0.60
+    assert np.all(arc["ratio"] < flats["ratio"])  # 2.3, 1.5 against 9.5, 230
     assert np.all(arc["peak"] < flats["peak"]) and np.all(arc["drop"] >= 0.5)

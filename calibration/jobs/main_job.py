@@ -82,14 +82,16 @@ DISC_DROP = CASCADE_DROP  # the disc runs until its load has fallen this far bel
 DISC_ARC = np.radians(5.0)
 DISC_NU = 1.0 / 3.0  # the largest nu of a disk material with k_t >= 0 (the triangular lattice at k_t = 0)
 
-# The main job's material: bonds to every neighbour within one mean radius (a coordination
-# of about 6.5 in the interior), 250-disk strength specimens, 1 000-disk periodic cells and
-# 8 packings each, the 5 mm twins of the scaled model (912-disk packings) over 8 packings;
-# the fitted bonds read again on 500- and 1 000-disk rectangles.
-GRANITE = Material(reach=1.0, cell=1000, specimen=250, disc=250, ratios=(0.05, 0.1, 0.2), twins=(5e-3,),
-                   twin_seeds=tuple(range(8)), checks=(500, 1000))
+# The main job's material: bonds to every neighbour within 1.6 mean radii (about 8 bonds per
+# disk in a 250-disk rectangle, platens included; 5.6 within one radius), so that the
+# bonds' cohesion sets the UCS at every specimen size (within one radius the UCS of
+# specimens from 500 disks on depends on the tensile bond strength alone); 250-disk strength
+# specimens, 1 000-disk periodic cells and 8 packings each, the 5 mm twins of the scaled
+# model (912-disk packings) over 8 packings; the fitted bonds read again on 500-disk rectangles.
+GRANITE = Material(reach=1.6, cell=1000, specimen=250, disc=250, ratios=(0.1, 0.15, 0.2), twins=(5e-3,),
+                   twin_seeds=tuple(range(8)), checks=(500,))
 # smaller virtual tests, for the test suite and ``--small``
-SMALL = Material(reach=1.0, cell=150, specimen=60, disc=60, seeds=(0, 1), ratios=(0.1,), twins=(8e-3,),
+SMALL = Material(reach=1.6, cell=150, specimen=60, disc=60, seeds=(0, 1), ratios=(0.15,), twins=(8e-3,),
                  twin_seeds=(0, 1), checks=(120,))
 
 
