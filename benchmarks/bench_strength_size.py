@@ -2,7 +2,8 @@
 of the strength specimen, and what moves the UCS of a representative one.
 
 The main job fits its bonds on 250-disk rectangles. Here the law it fits with bonds within
-one mean radius (``bench_reach_material.py --reach 1``, ``reports/reach_1/result.json``) runs the saw-tooth UCS and direct tension
+one mean radius (``bench_reach_material.py --reach 1``, ``reports/reach_1/result.json``)
+runs the saw-tooth UCS and direct tension
 (:func:`~calibration.jobs.main_job.strength_ensembles`, the main job's settings) on the
 shipped rectangles of every size in ``--sizes``, 8 packings each. Per size: the peak and
 the first crack of both tests (mean, standard deviation, coefficient of variation and
