@@ -32,7 +32,6 @@ from pathlib import Path
 import numpy as np
 
 from calibration.jobs.main_job import strength_ensembles
-from calibration.lab.virtual_lab import specimen_span
 from jaxdem.stochastic.statistics import mean_and_spread, size_effect_fit
 
 HERE = Path(__file__).parent
@@ -55,17 +54,17 @@ def stat(values) -> dict:
 def ensembles(n: int, **change) -> tuple[dict, float]:
     """The main job's strength ensembles (:func:`~calibration.jobs.main_job.strength_ensembles`)
     of the shipped ``n``-disk rectangles, the material's ``reach`` or ``closing_gap``
-    replaced by ``change``, and the rectangles' mean width (m)."""
+    replaced by ``change``, and the rectangles' mean width in mean radii."""
     material = replace(REACH_1, **change)
     rectangles, _ = material.strength_specimens("rectangle", n=n)
-    return strength_ensembles(material, rectangles), float(np.mean([specimen_span(r) for r in rectangles]))
+    return strength_ensembles(material, rectangles), material.width_over_radius(rectangles)
 
 
 def run_size(n: int, law: dict) -> dict:
     """Both tests at ``law`` on the ``n``-disk rectangles."""
     args = (law["kn"], law["kt"], law["tensile"], law["cohesion"], law["tan_phi"])
     built, width = ensembles(n)
-    row = {"disks": n, "width_over_radius": width / REACH_1.mean_radius}
+    row = {"disks": n, "width_over_radius": width}
     for name, ens in built.items():
         t0 = time.perf_counter()
         peaks, info = ens.run(*args)

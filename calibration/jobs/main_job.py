@@ -67,7 +67,7 @@ from calibration.jobs.stages import (
 from calibration.lab.material import LAB, Material, specimen_statistics
 from calibration.lab.scaled_model import GAUGES, Tunnel, TunnelFailure, failure_record, spfc_tunnel, tunnel_twin
 from calibration.lab.strength import StrengthEnsemble, brazilian_specimen
-from calibration.lab.virtual_lab import ensemble_padding, specimen_span
+from calibration.lab.virtual_lab import ensemble_padding
 from jaxdem.errors import JaxdemError
 from jaxdem.solve.brittle_peak import CASCADE_DROP
 
@@ -276,7 +276,7 @@ def size_check(material: Material, law) -> dict:
     for n in material.checks:
         rectangles, _ = material.strength_specimens("rectangle", n=n)
         sizes[n] = {name: np.asarray(ens(*law)) for name, ens in strength_ensembles(material, rectangles).items()}
-        sizes[n]["width_over_radius"] = float(np.mean([specimen_span(r) for r in rectangles])) / material.mean_radius
+        sizes[n]["width_over_radius"] = material.width_over_radius(rectangles)
     return {"name": "size check", "sizes": sizes, "seconds": time.perf_counter() - t0}
 
 

@@ -12,7 +12,6 @@ import numpy as np
 from calibration.fitting.report import pyplot
 from calibration.lab.block_stress import stress_factors
 from calibration.lab.scaled_model import GAUGES, ZONES
-from calibration.lab.virtual_lab import specimen_span
 from jaxdem.solve.brittle_peak import INTACT
 from jaxdem.stochastic.statistics import mean_and_spread
 
@@ -216,8 +215,7 @@ def _size_check_section(stages, summary, material) -> list[str]:
     """The fitted bonds' strengths on the fitted rectangles and on the larger ones."""
     t, lab, u = summary["thickness"], summary["lab"], summary["uncertainty"]
     fitted = stages["specimens"]["strength rectangle"]
-    sizes = {material.specimen: {**summary["strengths"], "width_over_radius": float(
-        np.mean([specimen_span(r) for r in fitted])) / material.mean_radius}}
+    sizes = {material.specimen: {**summary["strengths"], "width_over_radius": material.width_over_radius(fitted)}}
     sizes.update(stages["size check"]["sizes"])
     lines = ["", "## The fitted bonds against the specimen size", "",
              f"The same bonds on larger rectangles of the same packing procedure ({len(material.seeds)} packings "

@@ -19,7 +19,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
+
 import jaxdem as jd
+from calibration.lab.virtual_lab import specimen_span
 from jaxdem.geometry import cell_specimen, disc_specimen, load_specimen, rectangle_specimen, tunnel_specimen
 
 GRANITE = Path(__file__).parents[1] / "examples" / "granite"
@@ -91,6 +94,10 @@ class Material:
     def bond_reach(self) -> float:
         """The largest gap bonded (mean radii)."""
         return self.bond_gap if self.reach is None else self.reach
+
+    def width_over_radius(self, rectangles) -> float:
+        """The mean loaded width of ``rectangles`` in mean radii."""
+        return float(np.mean([specimen_span(r) for r in rectangles])) / self.mean_radius
 
     def bonds_at(self, mean_radius: float, tensile: float, cohesion: float) -> tuple[float, float]:
         """``(N+, c)`` of this material's bonds on disks of ``mean_radius`` (m) instead of
