@@ -71,6 +71,8 @@ def main(argv=None):
     while len(history) < args.evaluations and row["loss"] > 1e-4:
         A = J.T @ J
         step = -np.linalg.solve(A + damping * np.diag(np.diag(A)), J.T @ r)
+        if theta[1] + step[1] < 0.0:  # a step past tan phi = 0 is cut to half the way there
+            step *= 0.5 * theta[1] / -step[1]
         trial_row, trial_r, trial_J = evaluate(theta + step)
         history.append(trial_row)
         if trial_row["loss"] < row["loss"]:

@@ -2,7 +2,7 @@
 specimens and law.
 
 - **saw-tooth** (the main job's): the hard brittle law event by event
-  (:func:`~jaxdem.solve.brittle_peak.search` with ``open_only`` and ``go_on``), the peak's
+  (:func:`~jaxdem.solve.brittle_peak.search` with ``open_only``), the peak's
   value and gradient from one adjoint solve
   (:class:`~calibration.lab.strength.StrengthEnsemble`): the ensemble means of the UCS and
   the direct tensile strength with their gradients in ``N+`` and ``c``, first call

@@ -233,3 +233,28 @@ def test_folding_crack_states_into_the_factor_leaves_the_run_unchanged(monkeypat
     np.testing.assert_array_equal(folded.crack, plain.crack)
     assert folded.peak == plain.peak and folded.bracketed
     np.testing.assert_allclose(folded.load, plain.load, rtol=1e-9)
+
+
+def test_the_record_up_to_its_first_unsettled_event_does_not_depend_on_the_state_rule(monkeypatch):
+    """Where friction admits no consistent crack states the saw-tooth record goes on from
+    the last state tried, so what follows depends on the state iteration's rule; what
+    precedes it must not. On the 60-disk disc with tan phi = 1, the record with one
+    all-at-once iteration and then one contact at a time (the default) and the record with
+    every contact at once for 10 iterations meet their first unsettled event at the same
+    event, with the same breaks and loads before it, and both go on past it to the 30 %
+    drop (measured: the first unsettled event is event 63 of 66-75; the peaks after it
+    differ by 37 %)."""
+    (s,), _ = MATERIAL.strength_specimens("disc", 60, (0,))
+    b = brazilian_specimen(s, bond_gap=1.0, steps=1200, closing_gap=0.05 * MATERIAL.mean_radius)
+    law = (5.1e10, 1.0e10, 9e4, 6e5, 1.0)
+    records = []
+    for bulk, iterations in ((bp.GO_ON_BULK, bp.GO_ON_ITERATIONS), (10, 10)):
+        monkeypatch.setattr(bp, "GO_ON_BULK", bulk)
+        monkeypatch.setattr(bp, "GO_ON_ITERATIONS", iterations)
+        records.append(b.record(*law))
+    first = [int(np.flatnonzero(r.unsettled)[0]) for r in records]
+    assert first[0] == first[1] > 0
+    a, c = records
+    np.testing.assert_array_equal(a.interface[: first[0]], c.interface[: first[0]])
+    np.testing.assert_allclose(a.load[: first[0]], c.load[: first[0]], rtol=1e-9)
+    assert all(r.bracketed and r.load.size > first[0] + 1 for r in records)

@@ -52,8 +52,9 @@ def test_the_elastic_prediction_is_linear_in_the_platen_path(job):
 
 
 def test_the_failure_records_hold_together(job):
-    """The first crack comes before the peak, the path starts at the first crack, and the
-    JAX loads at the records' states are the host engine's (the adjoint's primal)."""
+    """The first crack comes before the peak, the path starts at the first crack, the
+    unsettled events are counted among the events, and the JAX loads at the records'
+    states are the host engine's (the adjoint's primal)."""
     _, stages = job
     for record in stages["failure"]["records"]:
         assert 0 < record["first_crack"]["load"] <= record["peak"]["load"]
@@ -62,6 +63,7 @@ def test_the_failure_records_hold_together(job):
                                    rtol=1e-10)  # measured 1e-14
         assert record["bracketed"]
         assert record["order"][0] == record["first_crack"]["zone"]
+        assert 0 <= record["unsettled"]["to_peak"] <= record["unsettled"]["events"] <= record["events"]
 
 
 def test_result_summary_schema_in_si(job):
@@ -87,11 +89,13 @@ def test_result_summary_schema_in_si(job):
 
 def test_failure_gradients_match_central_differences():
     """d(first crack, peak)/d(log N+, log c, tan phi) of a small twin from the adjoint at the
-    record's state against central differences of whole saw-tooth runs (step 1e-6) whose
-    break sequence and crack states stay the record's. Measured, relative to the largest
-    derivative of each load: 8e-10 (the host engine's loads agree with the JAX solve of
-    their state to 1e-15). tan phi enters only through the friction of the few slipping
-    cracks, and steps of 3e-6 already change their states."""
+    record's state against central differences of whole saw-tooth runs whose break
+    sequence and crack states stay the record's (steps 1e-6 in log N+ and log c, 1e-3 in
+    tan phi). Measured, relative to the largest derivative of each load: 8e-10 (the host
+    engine's loads agree with the JAX solve of their state to 1e-15). tan phi enters only
+    through the friction of the two cracks slipping at the peak: d peak / d tan phi is
+    3e-5 of d peak / d log N+ (measured 362.25 against central differences of 362.25 at a
+    step of 1e-3, 360 at 1e-4, and round-off, 2e-10 of the load, at 1e-6)."""
     tunnel = Tunnel(0.3, 0.05, 1e-4, 4, 1.0)
     twin, _ = tunnel_twin(tunnel, 8e-3, 0, 0.15, 0.82)
     test = TunnelFailure(tunnel, twin, 1.0, 0.05)
@@ -107,7 +111,7 @@ def test_failure_gradients_match_central_differences():
 
     adjoint = np.asarray(jax.jacfwd(loads)(theta))
     central = np.zeros_like(adjoint)
-    for k, h in enumerate((1e-6, 1e-6, 1e-6)):
+    for k, h in enumerate((1e-6, 1e-6, 1e-3)):
         runs = [test.run(*map(float, law(theta + s * h * np.eye(3)[k]))) for s in (1.0, -1.0)]
         for run in runs:  # the difference quotient of one state
             assert run.peak == record.peak and np.array_equal(run.crack, record.crack)
@@ -115,4 +119,4 @@ def test_failure_gradients_match_central_differences():
                          (runs[0].peak_load - runs[1].peak_load) / (2 * h)]
     error = np.abs(adjoint - central) / np.abs(adjoint).max(axis=1, keepdims=True)
     assert error.max() < 1e-7
-    assert abs(adjoint[1, 2]) > 1e-3 * abs(adjoint[1, 0])  # the friction's share is seen, not zero
+    assert abs(adjoint[1, 2] - central[1, 2]) < 1e-3 * abs(adjoint[1, 2])  # the friction's share is seen, not zero

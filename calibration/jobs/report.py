@@ -284,21 +284,25 @@ def _failure_section(stages, summary, tunnel) -> list[str]:
     lines = ["", "## The scaled model through failure (fitted bonds)", "",
              "Nominal stress: platen load over the block's width. Place: r / R and the angle from the horizontal.",
              "", "| twin | first crack (MPa) | place | zone | " + " | ".join(f"{z} first crack (MPa)" for z in ZONES)
-             + " | peak (MPa) | order | bonds broken at the peak | events |",
-             "| --- | ---: | --- | --- |" + " ---: |" * len(ZONES) + " ---: | --- | ---: | ---: |"]
+             + " | peak (MPa) | order | bonds broken at the peak | events | unsettled (to the peak) |",
+             "| --- | ---: | --- | --- |" + " ---: |" * len(ZONES) + " ---: | --- | ---: | ---: | ---: |"]
     for k, r in enumerate(records):
         fc = r["first_crack"]
         zones = " | ".join(f"{r['zone_load'][z] / w / 1e6:.1f}" if z in r["zone_load"] else "-" for z in ZONES)
         lines.append(f"| {k} | {fc['load'] / w / 1e6:.1f} | {fc['r_over_R']:.2f}, {fc['angle']:.0f} deg | "
                      f"{fc['zone']} | {zones} | {r['peak']['load'] / w / 1e6:.1f} | {' > '.join(r['order'])} | "
-                     f"{r['cracked_fraction']:.1%} | {r['events']} |")
+                     f"{r['cracked_fraction']:.1%} | {r['events']} | "
+                     f"{r['unsettled']['events']} ({r['unsettled']['to_peak']}) |")
     observed = sum(o[: len(ZONES)] == list(ZONES) for o in f["order"])
     crown = sum(r["first_crack"]["zone"] == "roof/floor" for r in records)
     side = f["zone"]["sidewall"]
     crown_k, side_k = stress_factors(tunnel.width, tunnel.radius, lab["nu"])
     lines += ["", f"Mean first crack {_pm(f['first'] / w / 1e6, 3)} MPa, peak {_pm(f['peak'] / w / 1e6, 3)} MPa "
               f"nominal. The first crack is at the roof or floor in {crown}/{len(records)} twins; the observed order "
-              f"(roof/floor, then sidewalls, then remote: Carter, Lajtai & Yuan 1992) in {observed}/{len(records)}.",
+              f"(roof/floor, then sidewalls, then remote: Carter, Lajtai & Yuan 1992) in {observed}/{len(records)}. "
+              "An unsettled event is one whose crack states (friction on closed cracks) admit no consistent "
+              "state: the run goes on from the last state tried, so the record past the first of them "
+              "depends on the state iteration's rule.",
               "", "Closed-form checks (the elastic stress concentrations of this block between glued platens, "
               "plane stress at the lab's nu, P2 finite elements; Kirsch's infinite plate: 1 and 3):", "",
               f"- crown: the tangential tension there is {crown_k:.3f} x the nominal stress, so a "

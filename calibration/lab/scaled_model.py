@@ -216,7 +216,8 @@ def failure_record(test: TunnelFailure, record: SawToothRecord) -> dict:
     ``first_crack`` (load, place ``(r / R, angle in degrees from the horizontal)``, zone,
     mode), ``zone_load`` (the load at each zone's first crack), ``order`` (the zones by
     their first crack), ``peak`` (load, travel, gauges), ``cracked_fraction`` of the
-    breakable bonds at the peak and ``cracks`` (their points, m, and modes)."""
+    breakable bonds at the peak, ``cracks`` (their points, m, and modes) and ``unsettled``
+    (the events whose crack states admitted no consistent state: in all, and up to the peak)."""
     tunnel = test.tunnel
     on = np.flatnonzero(record.on_path)
     first = int(record.interface[0])
@@ -243,4 +244,5 @@ def failure_record(test: TunnelFailure, record: SawToothRecord) -> dict:
         "bracketed": bool(record.bracketed), "events": int(record.load.size),
         "cracked_fraction": float(cracked.sum() / max(int(test.breakable.sum()), 1)),
         "cracks": {"points": test.points[cracked].tolist(), "mode": modes[cracked].tolist()},
+        "unsettled": {"events": int(record.unsettled.sum()), "to_peak": int(record.unsettled[: record.peak + 1].sum())},
     }

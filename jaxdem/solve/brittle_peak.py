@@ -83,7 +83,10 @@ DAMAGED_OPEN, DAMAGED_CLOSED = 5, 6  # a softening contact between its teeth (sa
 # above it; the main job's strengths are defined with this value.
 CASCADE_DROP = 0.3
 MAX_STATE_ITERATIONS = 30  # crack-state iterations per break
-GO_ON_ITERATIONS = 10  # the same where a cycle does not stop the run (saw_tooth_sequence's go_on)
+# where a cycle does not stop the run (saw_tooth_sequence's go_on): every contact at once for
+# GO_ON_BULK iteration(s), then one at a time, GO_ON_ITERATIONS in all
+GO_ON_BULK = 1
+GO_ON_ITERATIONS = 81
 REBASE = 32  # damaged contacts whose states are folded into a new factor at once (saw_tooth_sequence's rebase)
 REBASE_SHARE = 4  # and once they are at least 1 / REBASE_SHARE of the damaged contacts
 
@@ -388,9 +391,11 @@ def saw_tooth_sequence(asm, solve, stiff, u_p, f, rho, teeth: Teeth, tan_phi, mu
     fallen ``past_peak`` below the peak; with ``read_in_cascade`` also once the load the
     platen reads at its travel inside a cascade has (the cascade's remaining events then
     go unrecorded). Where the crack states cycle (holonomic friction admits no consistent
-    state), the run stops, or with ``go_on`` takes the last state of the first cycle found
-    (or of :data:`GO_ON_ITERATIONS` iterations) and goes on; ``unsettled`` marks those
-    events. Where more than 8 contacts
+    state), the run stops, or with ``go_on`` takes the last state tried and goes on:
+    :data:`GO_ON_BULK` iteration(s) change every violating contact at once, the rest one at
+    a time (Murty's least-index rule), up to a cycle or :data:`GO_ON_ITERATIONS` in all;
+    ``unsettled`` marks those events. With no consistent state there is no unique one to
+    go on from: the record past the first unsettled event depends on that rule. Where more than 8 contacts
     change state at once, the capacitance inverse is recomputed, or with ``bulk_updates``
     updated at rank ``2m`` while they are at most a quarter of the damaged contacts.
     ``open_only`` ``(nc,)``: contacts that stay open once damaged (:func:`classify`). With
@@ -501,6 +506,8 @@ def saw_tooth_sequence(asm, solve, stiff, u_p, f, rho, teeth: Teeth, tan_phi, mu
                 join(kept, kept_state)
         settled, single, seen = False, False, {crack_states().tobytes()}
         for it in range(GO_ON_ITERATIONS if go_on else MAX_STATE_ITERATIONS):
+            if go_on and it == GO_ON_BULK and not single:
+                single, seen = True, set()
             B, Gk = members[:k], G[: 2 * k, : 2 * k]
             j0 = jumps0[B]
             z = capacitance.solve(Gk, np.einsum("crs,cs->cr", capacitance.D, j0).reshape(-1))
@@ -531,7 +538,7 @@ def saw_tooth_sequence(asm, solve, stiff, u_p, f, rho, teeth: Teeth, tan_phi, mu
                 join(watch[moved], again[moved])
             key = crack_states().tobytes()
             if key in seen:  # a cycle: every contact at once, then one at a time, then give up (unsettled)
-                if single or go_on:
+                if single:
                     break
                 single, seen = True, set()
             seen.add(key)
@@ -540,7 +547,7 @@ def saw_tooth_sequence(asm, solve, stiff, u_p, f, rho, teeth: Teeth, tan_phi, mu
             settled_all = False
             if not go_on:  # stop: the peak so far stands
                 break
-            # go on from the cycle's last state: the solution of that state, not of the one before it
+            # go on from the last state tried: the solution of that state, not of the one before it
             z = capacitance.solve(Gk, np.einsum("crs,cs->cr", capacitance.D, jumps0[B]).reshape(-1))
         jumps = jumps0 - (JW[k] @ z).reshape(nc, 2)
         F = base * jumps
@@ -609,7 +616,7 @@ def search(system, kn, kt, tensile, cohesion, tan_phi, tan_phi_r, weights, presc
     - `max_breaks`: the most breaks searched.
     - `open_only`: ``(nc,)`` bonds installed across a gap, open once broken
       (:func:`classify`; default none).
-    - `go_on`: where the crack states cycle, take the cycle's last state and go on
+    - `go_on`: where the crack states cycle, take the last state tried and go on
       (:func:`saw_tooth_sequence`) instead of stopping at the peak so far.
 
     **Returns:** a :class:`PeakState`. Non-finite or negative law values raise

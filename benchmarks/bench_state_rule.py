@@ -1,0 +1,100 @@
+"""Benchmark: the crack-state rule at unsettled events, on the main job's failure stage.
+
+Where holonomic friction on closed cracks admits no consistent set of crack states, the
+saw-tooth record goes on from the last state its iteration tried
+(:func:`~jaxdem.solve.brittle_peak.saw_tooth_sequence` with ``go_on``): the first
+:data:`~jaxdem.solve.brittle_peak.GO_ON_BULK` iterations change every violating contact at
+once, the rest one at a time (least index first), :data:`~jaxdem.solve.brittle_peak.GO_ON_ITERATIONS`
+in all. With no consistent state there is no unique record past the first unsettled event;
+this measures how much the rule moves it and what it costs. For each material of
+``--materials`` (the main job's, bonds within 1.6 mean radii, and ``reach_1``, within one;
+each at the law of its shipped ``reports/NAME/result.json``) and each rule
+``BULK:ITERATIONS`` of ``--rules``, the 8 twins of 5 mm disks
+(:class:`~calibration.lab.scaled_model.TunnelFailure`) are run through failure (the record
+alone, no Jacobians); per twin the time, the events, the unsettled events (in all and up
+to the peak), the first-crack and the peak load; per rule their sums, ensemble means with
+standard errors and the peaks against the first rule's. Writes ``results/state_rule.json``.
+Run: ``python benchmarks/bench_state_rule.py [--rules 1:81 10:10 1:41] [--materials main_job reach_1]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from calibration.fitting.labdata import load_lab
+from calibration.jobs.main_job import GRANITE
+from calibration.lab.material import LAB
+from calibration.lab.scaled_model import Tunnel, TunnelFailure, tunnel_twin
+from jaxdem.solve import brittle_peak
+from jaxdem.stochastic.statistics import mean_and_spread
+
+HERE = Path(__file__).parent
+sys.path.insert(0, str(HERE))
+from bench_reach_material import REACH_1  # noqa: E402
+
+RESULT = HERE / "results" / "state_rule.json"
+MATERIALS = {"main_job": GRANITE, "reach_1": REACH_1}  # the shipped reports whose law each runs at
+
+
+def run_rule(tests, law, bulk: int, iterations: int) -> dict:
+    """Every twin of ``tests`` through failure with ``bulk`` all-at-once iterations out of
+    ``iterations`` at an unsettled event."""
+    kept = brittle_peak.GO_ON_BULK, brittle_peak.GO_ON_ITERATIONS
+    brittle_peak.GO_ON_BULK, brittle_peak.GO_ON_ITERATIONS = bulk, iterations
+    try:
+        twins = []
+        for test in tests:
+            t0 = time.perf_counter()
+            record = test.run(*law)
+            twins.append({"seconds": time.perf_counter() - t0, "events": int(record.load.size),
+                          "unsettled": int(record.unsettled.sum()),
+                          "unsettled_to_peak": int(record.unsettled[: record.peak + 1].sum()),
+                          "first_crack_load": float(record.load[0]), "peak_load": float(record.peak_load)})
+            print(f"rule {bulk}:{iterations}: {twins[-1]}", flush=True)
+    finally:
+        brittle_peak.GO_ON_BULK, brittle_peak.GO_ON_ITERATIONS = kept
+    peak = mean_and_spread(np.array([t["peak_load"] for t in twins]))
+    first = mean_and_spread(np.array([t["first_crack_load"] for t in twins]))
+    return {"bulk": bulk, "iterations": iterations, "twins": twins,
+            "seconds": sum(t["seconds"] for t in twins), "events": sum(t["events"] for t in twins),
+            "unsettled": sum(t["unsettled"] for t in twins),
+            "unsettled_to_peak": sum(t["unsettled_to_peak"] for t in twins),
+            "first_crack_load": first[0], "first_crack_se": first[2], "peak_load": peak[0], "peak_se": peak[2]}
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--rules", nargs="+", default=["1:81", "10:10", "1:41"],
+                        help="BULK:ITERATIONS, the first the default of the engine")
+    parser.add_argument("--materials", nargs="+", choices=sorted(MATERIALS), default=sorted(MATERIALS))
+    args = parser.parse_args(argv)
+    tunnel = Tunnel.of_record(next(t for t in load_lab(LAB) if t.type == "gauges"))
+    result = {}
+    for name in args.materials:
+        material = MATERIALS[name]
+        shipped = json.loads((HERE.parent / "reports" / name / "result.json").read_text())["law"]
+        law = tuple(shipped[k] for k in ("kn", "kt", "tensile", "cohesion", "tan_phi"))
+        tests = [TunnelFailure(tunnel, tunnel_twin(tunnel, material.twins[0], seed, material.bond_gap,
+                                                   material.fraction)[0], material.bond_reach, material.closing_gap)
+                 for seed in material.twin_seeds]
+        rules = [run_rule(tests, law, *map(int, rule.split(":"))) for rule in args.rules]
+        first = np.array([t["peak_load"] for t in rules[0]["twins"]])
+        for r in rules:
+            ratio = np.array([t["peak_load"] for t in r["twins"]]) / first - 1.0
+            r["peak_against_first_rule"] = {"mean": float(ratio.mean()), "largest": float(np.abs(ratio).max())}
+            print(f"{name}, {r['bulk']}:{r['iterations']}: {r['seconds']:.0f} s, {r['unsettled']} "
+                  f"({r['unsettled_to_peak']}) of {r['events']} events unsettled, peak "
+                  f"{r['peak_load'] / 1e6:.2f} +- {r['peak_se'] / 1e6:.2f} MN", flush=True)
+        result[name] = {"law": shipped, "rules": rules}
+    RESULT.write_text(json.dumps(result, indent=1) + "\n")
+    print("wrote", RESULT)
+
+
+if __name__ == "__main__":
+    main()
