@@ -30,7 +30,7 @@ import numpy as np
 from calibration.fitting.labdata import load_lab
 from calibration.jobs.main_job import GRANITE
 from calibration.lab.material import LAB
-from calibration.lab.scaled_model import Tunnel, TunnelFailure, tunnel_twin
+from calibration.lab.scaled_model import Tunnel, TunnelFailure, failure_record, tunnel_twin
 from jaxdem.solve import brittle_peak
 from jaxdem.stochastic.statistics import mean_and_spread
 
@@ -51,11 +51,10 @@ def run_rule(tests, law, bulk: int, iterations: int) -> dict:
         twins = []
         for test in tests:
             t0 = time.perf_counter()
-            record = test.run(*law)
-            twins.append({"seconds": time.perf_counter() - t0, "events": int(record.load.size),
-                          "unsettled": int(record.unsettled.sum()),
-                          "unsettled_to_peak": int(record.unsettled[: record.peak + 1].sum()),
-                          "first_crack_load": float(record.load[0]), "peak_load": float(record.peak_load)})
+            r = failure_record(test, test.run(*law))
+            twins.append({"seconds": time.perf_counter() - t0, "events": r["events"],
+                          "unsettled": r["unsettled"]["events"], "unsettled_to_peak": r["unsettled"]["to_peak"],
+                          "first_crack_load": r["first_crack"]["load"], "peak_load": r["peak"]["load"]})
             print(f"rule {bulk}:{iterations}: {twins[-1]}", flush=True)
     finally:
         brittle_peak.GO_ON_BULK, brittle_peak.GO_ON_ITERATIONS = kept
