@@ -25,8 +25,8 @@ import numpy as np
 
 from calibration.fitting.labdata import load_lab
 from calibration.jobs.fhem_fit import fit_fhem_softening
-from calibration.lab.fhem import fhem_uniaxial
-from calibration.lab.fhem_tunnel import InterfaceLaw, failure_summary, fhem_failure_record, spread
+from calibration.lab.fhem import InterfaceLaw, fhem_uniaxial
+from calibration.lab.fhem_tunnel import failure_summary, fhem_failure_record, spread
 from calibration.lab.material import LAB
 from calibration.lab.scaled_model import Tunnel
 

@@ -24,7 +24,7 @@ from pathlib import Path
 import numpy as np
 from bench_fhem_tunnel_failure import ALPHA, LAW, NU, TEETH, E
 
-from calibration.lab.fhem import fhem_brazilian, fhem_uniaxial, saw_tooth_strength
+from calibration.lab.fhem import InterfaceLaw, fhem_brazilian, fhem_uniaxial, saw_tooth_strength
 
 HERE = Path(__file__).parent
 WIDTH = 0.05  # m: the UCS specimen's width and the disc's diameter
@@ -35,9 +35,9 @@ def strength(kind, cells, seed, softening):
     a = WIDTH / (np.sqrt(3.0) * cells)
     test = (fhem_uniaxial(cells, a=a, mesh="voronoi", seed=seed) if kind == "UCS" else
             fhem_brazilian(cells, a=a, platens="sliding", mesh="voronoi", seed=seed))
-    law = dict(LAW) if softening else dict(LAW, fracture_energy=None)
+    law = InterfaceLaw(**(LAW if softening else dict(LAW, fracture_energy=None)))
     t0 = time.perf_counter()
-    peak, first, _ = saw_tooth_strength(test, E, NU, alpha=ALPHA, teeth=TEETH, **law)
+    peak, first, _ = saw_tooth_strength(test, E, NU, law, teeth=TEETH)
     return float(peak), float(first), time.perf_counter() - t0
 
 

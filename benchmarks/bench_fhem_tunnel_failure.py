@@ -28,14 +28,13 @@ from __future__ import annotations
 
 import argparse
 import json
-import time
 from pathlib import Path
 
 import numpy as np
 
 from calibration.lab.block_stress import stress_factors
-from calibration.lab.fhem import fhem_uniaxial, saw_tooth_strength
-from calibration.lab.fhem_tunnel import ALPHA, fhem_block
+from calibration.lab.fhem import ALPHA, InterfaceLaw, fhem_uniaxial, saw_tooth_strength
+from calibration.lab.fhem_tunnel import fhem_block, fhem_failure_record, zones_cracked_through
 from calibration.lab.scaled_model import Tunnel, zone
 from jaxdem.contact.bond import bond_params
 from jaxdem.models.fhem import fhem_params
@@ -61,50 +60,35 @@ def scaled_block(cells_per_radius, seed, law=LAW):
 
 
 def failure_record(cells_per_radius, seed, teeth=TEETH):
-    t0 = time.perf_counter()
-    mesh, system, params, law, top, probes = scaled_block(cells_per_radius, seed)
-    prescribed = np.zeros((system.n_nodes, 2))
-    prescribed[top, 1] = -SQUEEZE
-    weights = np.zeros((system.n_nodes, 2))
-    weights[top, 1] = -1.0
-    t1 = time.perf_counter()
-    r = fhem_saw_tooth(system, params, law, prescribed, weights, probes=probes, teeth=teeth)
-    t2 = time.perf_counter()
-    mid = mesh.edge_mid[mesh.interfaces[:, 0]] - WIDTH / 2
-    place = lambda i: [round(float(np.hypot(*mid[i]) / RADIUS), 2),  # noqa: E731
-                       round(float(np.degrees(np.arctan2(mid[i][1], mid[i][0]))))]
-    through = np.flatnonzero(r.tooth == teeth - 1)  # events that crack an interface through
-    zones = {}
-    for e in through:
-        zones.setdefault(zone(mid[r.interface[e]] + WIDTH / 2, TUNNEL), e)
-    order = sorted(zones, key=zones.get)
-    peak = r.peak
-    return {"cells_per_radius": cells_per_radius, "seed": seed, "teeth": teeth, "cells": mesh.n_cells,
-            "interfaces": int(system.spring_dofs.shape[0]), "events": int(r.load.size),
-            "unsettled_events": int(r.unsettled.sum()), "bracketed": bool(r.bracketed),
-            "first_crack_load": float(r.load[0]), "first_crack_place": place(r.interface[0]),
-            "first_crack_mode": int(r.mode[0]), "peak_load": r.peak_load,
-            "peak_squeeze": float(r.multiplier[peak] * SQUEEZE),
-            "zone_load": {z: float(r.load[e]) for z, e in zones.items()}, "order": order,
-            "gauges_first_crack": r.gauges[0].tolist(), "gauges_peak": r.gauges[peak].tolist(),
-            "cracked_at_peak": [place(i) for i in np.flatnonzero(r.cracked)],
-            "path": _platen_path(r), "mesh_seconds": round(t1 - t0, 1), "seconds": round(t2 - t1, 1)}, (mesh, r)
-
-
-def _platen_path(r):
-    """The events a displacement-controlled platen moves to reach: travel (m), load (N)
-    and gauges (m), each a list."""
+    """``(row, (mesh, saw_tooth_record))`` of one mesh: the reference's record
+    (:func:`~calibration.lab.fhem_tunnel.fhem_failure_record`) as this benchmark's row, with
+    the zones cracked through before the stop instead of before the peak."""
+    rec, (mesh, r) = fhem_failure_record(TUNNEL, cells_per_radius, seed, E, NU, InterfaceLaw(**LAW), teeth)
+    mid = mesh.edge_mid[mesh.interfaces[:, 0]]
+    place = lambda xy: [round(float(np.hypot(*xy) / RADIUS), 2),  # noqa: E731
+                        round(float(np.degrees(np.arctan2(xy[1], xy[0]))))]
+    zone_load, order = zones_cracked_through(mid, r, TUNNEL, teeth)
     on = np.flatnonzero(r.on_path)
     rounded = lambda v: [float(f"{x:.6g}") for x in v]  # noqa: E731
     path = {"squeeze": rounded(r.multiplier[on] * SQUEEZE), "load": rounded(r.load[on])}
     path.update({g: rounded(r.gauges[on, k]) for k, g in enumerate(("crown_uy", "invert_uy", "convergence"))})
-    return path
+    first = rec["first_crack"]
+    return {"cells_per_radius": cells_per_radius, "seed": seed, "teeth": teeth, "cells": rec["cells"],
+            "interfaces": rec["interfaces"], "events": rec["events"], "unsettled_events": rec["unsettled"]["events"],
+            "bracketed": rec["bracketed"], "first_crack_load": first["load"],
+            "first_crack_place": [round(first["r_over_R"], 2), round(first["angle"])],
+            "first_crack_mode": first["mode"],
+            "peak_load": rec["peak"]["load"], "peak_squeeze": rec["peak"]["travel"],
+            "zone_load": zone_load, "order": order,
+            "gauges_first_crack": r.gauges[0].tolist(), "gauges_peak": rec["peak"]["gauges"],
+            "cracked_at_peak": [place(xy) for xy in mid[np.flatnonzero(r.cracked)] - WIDTH / 2],
+            "path": path, "mesh_seconds": rec["seconds"]["mesh"], "seconds": rec["seconds"]["run"]}, (mesh, r)
 
 
 def ucs(a, seed, teeth=TEETH):
     """The law's UCS (Pa) and the stress at its first event on random cells of size ``a``."""
     test = fhem_uniaxial(UCS_WIDTH / (np.sqrt(3.0) * a), a=a, mesh="voronoi", seed=seed)
-    strength, first, _ = saw_tooth_strength(test, E, NU, alpha=ALPHA, teeth=teeth, **LAW)
+    strength, first, _ = saw_tooth_strength(test, E, NU, InterfaceLaw(**LAW), teeth=teeth)
     return float(strength), float(first)
 
 

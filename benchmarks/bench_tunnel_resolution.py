@@ -19,6 +19,8 @@ means with standard errors, nominal (load over width) and against the lab's stre
 (:func:`~jaxdem.stochastic.statistics.size_effect_fit`). Writes
 ``results/tunnel_resolution.{json,png}`` after every twin and resumes from the JSON. Run:
 ``python benchmarks/bench_tunnel_resolution.py [--radii 5e-3 3.5e-3 2.5e-3] [--seeds 8]``.
+``--material main_job`` runs the main job's material (bonds within 1.6 mean radii, the law
+of ``reports/main_job/result.json``) and writes ``results/tunnel_resolution_main_job.*``.
 """
 
 from __future__ import annotations
@@ -32,6 +34,7 @@ from pathlib import Path
 import numpy as np
 
 from calibration.fitting.labdata import load_lab
+from calibration.jobs.main_job import GRANITE
 from calibration.lab.block_stress import stress_factors
 from calibration.lab.material import LAB
 from calibration.lab.scaled_model import ZONES, Tunnel, TunnelFailure, failure_record, tunnel_twin
@@ -42,12 +45,13 @@ sys.path.insert(0, str(HERE))
 from bench_reach_material import REACH_1  # noqa: E402
 from plots import loglog_curves  # noqa: E402
 
-RESULT = HERE / "results" / "tunnel_resolution.json"
+# per --material: the material, the report whose law it runs, the result file
+MATERIALS = {"reach_1": (REACH_1, "reach_1", HERE / "results" / "tunnel_resolution.json"),
+             "main_job": (GRANITE, "main_job", HERE / "results" / "tunnel_resolution_main_job.json")}
 
 
-def run_twin(tunnel, radius, seed, law) -> dict:
-    """One twin through failure at ``law`` with its bonds scaled to ``radius``."""
-    material = REACH_1
+def run_twin(tunnel, material, radius, seed, law) -> dict:
+    """One twin of ``material`` through failure at ``law`` with its bonds scaled to ``radius``."""
     twin, origin = tunnel_twin(tunnel, radius, seed, material.bond_gap, material.fraction)
     tensile, cohesion = material.bonds_at(radius, law["tensile"], law["cohesion"])
     t0 = time.perf_counter()
@@ -103,41 +107,43 @@ def main(argv=None):
     parser = argparse.ArgumentParser()
     parser.add_argument("--radii", type=float, nargs="+", default=[5e-3, 3.5e-3, 2.5e-3])
     parser.add_argument("--seeds", type=int, default=8)
+    parser.add_argument("--material", choices=sorted(MATERIALS), default="reach_1")
     args = parser.parse_args(argv)
-    law = json.loads((HERE.parent / "reports" / "reach_1" / "result.json").read_text())["law"]
+    material, report, result = MATERIALS[args.material]
+    law = json.loads((HERE.parent / "reports" / report / "result.json").read_text())["law"]
     tests = load_lab(LAB)
     tunnel = Tunnel.of_record(next(t for t in tests if t.type == "gauges"))
     lab = {k: v for t in tests for k, v in t.results.items() if k in ("nu", "UCS", "DTS", "BTS")}
-    stored = json.loads(RESULT.read_text()) if RESULT.exists() else {}
+    stored = json.loads(result.read_text()) if result.exists() else {}
     runs = stored.get("runs", {}) if stored.get("law") == law else {}
     for radius in args.radii:
         done = runs.setdefault(f"{radius:g}", [])
         for seed in range(args.seeds):
             if any(r["seed"] == seed for r in done):
                 continue
-            done.append(run_twin(tunnel, radius, seed, law))
+            done.append(run_twin(tunnel, material, radius, seed, law))
             r = done[-1]
             print(f"r = {radius * 1e3:g} mm, seed {seed}: {r['disks']} disks, first crack "
                   f"{r['first_crack']['load'] / 1e3:.0f} kN ({r['first_crack']['zone']}), peak {r['peak'] / 1e3:.0f} kN, "
                   f"{r['events']} events, {r['seconds']:.0f} s", flush=True)
-            write(law, lab, tunnel, runs, args.radii)
-    write(law, lab, tunnel, runs, args.radii)
+            write(result, material, law, lab, tunnel, runs, args.radii)
+    write(result, material, law, lab, tunnel, runs, args.radii)
 
 
-def write(law, lab, tunnel, runs, radii) -> None:
+def write(result_path, material, law, lab, tunnel, runs, radii) -> None:
     summaries = [resolution_summary(r, runs[f"{r:g}"], tunnel, lab) for r in radii if runs.get(f"{r:g}")]
     result = {"law": law, "lab": lab, "bond_scaling": "N+ and c proportional to the mean disk radius",
               "summary": summaries,
               "size_effect": {k: size_effect(summaries, k) for k in ("first_crack_load", "peak_load")},
               "runs": runs}
-    RESULT.write_text(json.dumps(result, indent=1))
+    result_path.write_text(json.dumps(result, indent=1))
     curves = {name: [(s["width_over_radius"], s[key]["mean"] / 1e6) for s in summaries]
               for name, key in (("first crack", "first_crack_nominal"), ("peak", "peak_nominal"))}
     curves["sidewall's first crack"] = [(s["width_over_radius"], s["zone_first_crack_nominal"]["sidewall"]["mean"] / 1e6)
                                         for s in summaries]
     loglog_curves(curves,
-                  RESULT.with_suffix(".png"), "block width / mean disk radius", "nominal stress (MPa)",
-                  "scaled model through failure: twin resolution")
+                  result_path.with_suffix(".png"), "block width / mean disk radius", "nominal stress (MPa)",
+                  f"scaled model through failure (bonds within {material.reach:g} mean radii): twin resolution")
 
 
 if __name__ == "__main__":

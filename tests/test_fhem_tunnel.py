@@ -16,8 +16,8 @@ import pytest
 
 from calibration.fitting.labdata import load_lab
 from calibration.jobs.fhem_fit import fit_fhem_softening, softening_strengths
-from calibration.lab.fhem import fhem_uniaxial
-from calibration.lab.fhem_tunnel import InterfaceLaw, fhem_failure_record
+from calibration.lab.fhem import InterfaceLaw, fhem_uniaxial
+from calibration.lab.fhem_tunnel import fhem_failure_record
 from calibration.lab.material import LAB
 from calibration.lab.scaled_model import Tunnel, zone
 

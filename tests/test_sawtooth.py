@@ -24,7 +24,7 @@ import scipy.sparse.linalg as spla
 from contact_cases import chain
 from test_dissipation_control import T, _bar
 
-from calibration.lab.fhem import fhem_brazilian, saw_tooth_strength
+from calibration.lab.fhem import InterfaceLaw, fhem_brazilian, saw_tooth_strength
 from jaxdem.contact.bond import bond_params
 from jaxdem.contact.softening import saw_tooth, saw_tooth_work
 from jaxdem.errors import InvalidParameterError
@@ -269,8 +269,8 @@ def test_a_brazilian_disc_on_random_cells_scales_with_its_strengths():
     secant (the ductility 2 G k_n / T^2) and doubles every limit: the same event
     sequence, the peak and the first crack doubled exactly."""
     test = fhem_brazilian(4, a=0.05 / (np.sqrt(3) * 4), mesh="voronoi", seed=0)
-    peak, first, r = saw_tooth_strength(test, 69e9, 0.26, 10e6, 20e6, 1.0, 100.0)
-    peak2, first2, r2 = saw_tooth_strength(test, 69e9, 0.26, 20e6, 40e6, 1.0, 400.0)
+    peak, first, r = saw_tooth_strength(test, 69e9, 0.26, InterfaceLaw(10e6, 20e6, 1.0, 100.0))
+    peak2, first2, r2 = saw_tooth_strength(test, 69e9, 0.26, InterfaceLaw(20e6, 40e6, 1.0, 400.0))
     assert np.array_equal(r.interface, r2.interface) and r.bracketed
     assert peak2 == pytest.approx(2 * peak, rel=1e-9) and first2 == pytest.approx(2 * first, rel=1e-9)
     assert peak > 2 * first  # measured 37.5 against 11.5 MPa: the disc is smaller than its process zone

@@ -17,8 +17,7 @@ from __future__ import annotations
 import numpy as np
 
 from calibration.fitting.roots import RootNotFoundError, illinois_log_root
-from calibration.lab.fhem import mean_strength, saw_tooth_strength
-from calibration.lab.fhem_tunnel import ALPHA, InterfaceLaw
+from calibration.lab.fhem import InterfaceLaw, mean_strength, saw_tooth_strength
 from jaxdem.errors import InvalidParameterError
 
 
@@ -102,12 +101,10 @@ def softening_strengths(rectangles, E, nu, law: InterfaceLaw, teeth: int) -> dic
     test's peak on the saw-tooth path."""
     out = {"UCS": [], "UCS first event": [], "DTS": []}
     for test in rectangles:
-        keys = dict(tensile=law.tensile, cohesion=law.cohesion, tan_phi=law.tan_phi,
-                    fracture_energy=law.fracture_energy, alpha=ALPHA, teeth=teeth)
-        ucs, first, _ = saw_tooth_strength(test, E, nu, **keys)
+        ucs, first, _ = saw_tooth_strength(test, E, nu, law, teeth=teeth)
         out["UCS"].append(ucs)
         out["UCS first event"].append(first)
-        out["DTS"].append(saw_tooth_strength(test, E, nu, pull=True, **keys)[0])
+        out["DTS"].append(saw_tooth_strength(test, E, nu, law, teeth=teeth, pull=True)[0])
     return {k: np.asarray(v) for k, v in out.items()}
 
 

@@ -21,7 +21,7 @@ at every angle, a material isotropic on average, whose strengths are samples ove
 :func:`fhem_strength` runs one test with the paper's secant iteration (hard law) on a
 coarse path, then on a fine path around the peak; with ``confinement`` the rectangle's
 sides are pressed (a biaxial test, for the envelope). :func:`saw_tooth_strength` reads
-the peak of interfaces with a fracture energy on the saw-tooth path
+the peak of interfaces with a fracture energy (:class:`InterfaceLaw`) on the saw-tooth path
 (:mod:`jaxdem.solve.sawtooth`), where the strength no longer depends on the cell size
 through the energy a crack dissipates. :mod:`calibration.jobs.fhem_fit`
 fits the interface strengths to a lab's UCS and BTS on these tests.
@@ -46,6 +46,7 @@ from jaxdem.solve.sawtooth import fhem_saw_tooth
 
 ARC_SIDES = 72  # polygon sides of a full circle (the disc's outline)
 MESHES = ("honeycomb", "voronoi")
+ALPHA = 1e3  # the interfaces' penalty factor: stiffness alpha E / a
 
 
 @dataclass(frozen=True)
@@ -63,6 +64,24 @@ class FHEMTest:
     height: float
     stress_per_load: float
     sides: tuple = ()
+
+
+@dataclass(frozen=True)
+class InterfaceLaw:
+    """The FHEM interfaces' softening law: tension cut-off ``tensile`` and Mohr-Coulomb
+    ``cohesion`` (Pa), ``tan_phi`` (on the bond and, residual, on cracked interfaces),
+    mode I ``fracture_energy`` (J/m^2; ``None``: brittle, eq. 8)."""
+
+    tensile: float
+    cohesion: float
+    tan_phi: float
+    fracture_energy: float | None
+
+    def params(self, n_interfaces, E, a, alpha=ALPHA):
+        """The :class:`~jaxdem.contact.bond.BondParams` on a penalty ``alpha E / a``."""
+        k = alpha * E / a
+        return bond_params(n_interfaces, kn=k, kt=k, tensile=self.tensile, cohesion=self.cohesion,
+                           tan_phi=self.tan_phi, shear_breaks=False, fracture_energy=self.fracture_energy)
 
 
 def _turn(points, angle):
@@ -202,27 +221,23 @@ def fhem_strength(test: FHEMTest, E, nu, tensile, cohesion, tan_phi, shear_break
     return test.stress_per_load * load[k], modulus, broken
 
 
-def saw_tooth_strength(test: FHEMTest, E, nu, tensile, cohesion, tan_phi, fracture_energy,
-                       shear_fracture_energy=None, alpha=1e3, teeth: int = SAW_TEETH, pull: bool = False):
-    """``(strength, first_crack, record)`` of ``test`` with softening interfaces (penalty
-    ``alpha E / a``, tension cut-off, Mohr-Coulomb ``cohesion`` and ``tan_phi``, residual
-    friction alike, mode I energy ``fracture_energy`` and optionally a mode II one, J/m^2;
-    ``fracture_energy=None``: the brittle law of eq. 8, one tooth):
-    the peak platen stress (UCS, or BTS for a disc) and the stress at the first event, from
-    the saw-tooth path run until the load has fallen 30 % below its peak, and its
-    :class:`~jaxdem.solve.sawtooth.SawToothRecord`. With ``pull`` the top platen moves up
-    instead (the direct tension test of a rectangle between glued platens; the strength is
-    then the direct tensile strength). Confinement is not offered: the saw-tooth path is
-    proportional loading."""
-    law = bond_params(test.system.spring_dofs.shape[0], kn=alpha * E / test.system.a, kt=alpha * E / test.system.a,
-                      tensile=tensile, cohesion=cohesion, tan_phi=tan_phi, shear_breaks=False,
-                      fracture_energy=fracture_energy, shear_fracture_energy=shear_fracture_energy)
+def saw_tooth_strength(test: FHEMTest, E, nu, law: InterfaceLaw, alpha: float = ALPHA, teeth: int = SAW_TEETH,
+                       pull: bool = False):
+    """``(strength, first_crack, record)`` of ``test`` with the softening interfaces of
+    ``law`` (:class:`InterfaceLaw`, penalty ``alpha E / a``; ``fracture_energy=None``: the
+    brittle law of eq. 8, one tooth): the peak platen stress (UCS, or BTS for a disc) and the
+    stress at the first event, from the saw-tooth path run until the load has fallen 30 %
+    below its peak, and its :class:`~jaxdem.solve.sawtooth.SawToothRecord`. With ``pull`` the
+    top platen moves up instead (the direct tension test of a rectangle between glued
+    platens; the strength is then the direct tensile strength). Confinement is not offered:
+    the saw-tooth path is proportional loading."""
     prescribed = np.zeros((test.system.n_nodes, 2))
     sign = 1.0 if pull else -1.0
     prescribed[test.top, 1] = sign * 1e-3 * test.height
     weights = np.zeros_like(prescribed)
     weights[test.top, 1] = sign
-    record = fhem_saw_tooth(test.system, fhem_params(test.system, E, nu, alpha), law, prescribed, weights,
+    record = fhem_saw_tooth(test.system, fhem_params(test.system, E, nu, alpha),
+                            law.params(test.system.spring_dofs.shape[0], E, test.system.a, alpha), prescribed, weights,
                             teeth=teeth)
     return test.stress_per_load * record.peak_load, test.stress_per_load * float(record.load[0]), record
 

@@ -17,38 +17,17 @@ and the platen's path. Loads in N for the model's slice, lengths in m.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
 
 import numpy as np
 
+from calibration.lab.fhem import ALPHA, InterfaceLaw
 from calibration.lab.scaled_model import ZONES, Tunnel, zone
-from jaxdem.contact.bond import bond_params
 from jaxdem.contact.softening import SAW_TEETH
 from jaxdem.geometry.voronoi import voronoi_mesh
 from jaxdem.models.fhem import fhem_params, fhem_system
 from jaxdem.solve.brittle_peak import GO_ON, StateRule
 from jaxdem.solve.sawtooth import fhem_saw_tooth
 from jaxdem.stochastic.statistics import mean_and_spread
-
-ALPHA = 1e3  # the interfaces' penalty factor: stiffness alpha E / a
-
-
-@dataclass(frozen=True)
-class InterfaceLaw:
-    """The FHEM interfaces' softening law: tension cut-off ``tensile`` and Mohr-Coulomb
-    ``cohesion`` (Pa), ``tan_phi`` (on the bond and, residual, on cracked interfaces),
-    mode I ``fracture_energy`` (J/m^2)."""
-
-    tensile: float
-    cohesion: float
-    tan_phi: float
-    fracture_energy: float
-
-    def params(self, n_interfaces, E, a, alpha=ALPHA):
-        """The :class:`~jaxdem.contact.bond.BondParams` on a penalty ``alpha E / a``."""
-        k = alpha * E / a
-        return bond_params(n_interfaces, kn=k, kt=k, tensile=self.tensile, cohesion=self.cohesion,
-                           tan_phi=self.tan_phi, shear_breaks=False, fracture_energy=self.fracture_energy)
 
 
 def fhem_block(tunnel: Tunnel, cells_per_radius: int, seed: int):
@@ -95,12 +74,7 @@ def fhem_failure_record(tunnel: Tunnel, cells_per_radius: int, seed: int, E: flo
                        prescribed, weights, probes=probes, teeth=teeth, rule=rule)
     t2 = time.perf_counter()
     mid = mesh.edge_mid[mesh.interfaces[:, 0]]
-    zone_load, order = {}, []
-    for e in np.flatnonzero(r.tooth[: r.peak + 1] == teeth - 1):  # events that crack an interface through
-        z = zone(mid[r.interface[e]], tunnel)
-        if z not in zone_load:
-            zone_load[z] = float(r.load[e])
-            order.append(z)
+    zone_load, order = zones_cracked_through(mid, r, tunnel, teeth, r.peak + 1)
     first = mid[r.interface[0]]
     xy = first - tunnel.centre
     on = np.flatnonzero(r.on_path)
@@ -123,6 +97,20 @@ def fhem_failure_record(tunnel: Tunnel, cells_per_radius: int, seed: int, E: flo
         "seconds": {"mesh": round(t1 - t0, 1), "run": round(t2 - t1, 1)},
     }
     return record, (mesh, r)
+
+
+def zones_cracked_through(mid, r, tunnel: Tunnel, teeth: int, events: int | None = None) -> tuple[dict, list]:
+    """``(zone_load, order)``: the load at which the first interface of each zone
+    (:func:`~calibration.lab.scaled_model.zone` of its midpoint in ``mid``) cracks through
+    (its last tooth) among the first ``events`` events of the saw-tooth record ``r`` (all:
+    ``None``), and the zones in that order."""
+    zone_load, order = {}, []
+    for e in np.flatnonzero(r.tooth[:events] == teeth - 1):
+        z = zone(mid[r.interface[e]], tunnel)
+        if z not in zone_load:
+            zone_load[z] = float(r.load[e])
+            order.append(z)
+    return zone_load, order
 
 
 def spread(v) -> dict:

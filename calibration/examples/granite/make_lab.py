@@ -30,8 +30,8 @@ import numpy as np
 from calibration.fitting.labdata import UNITS
 from calibration.fitting.report import pyplot
 from calibration.jobs.fhem_fit import fit_fhem_softening, softening_strengths
-from calibration.lab.fhem import fhem_brazilian, fhem_uniaxial, saw_tooth_strength
-from calibration.lab.fhem_tunnel import ALPHA, InterfaceLaw, failure_summary, fhem_failure_record, spread
+from calibration.lab.fhem import ALPHA, InterfaceLaw, fhem_brazilian, fhem_uniaxial, saw_tooth_strength
+from calibration.lab.fhem_tunnel import failure_summary, fhem_failure_record, spread
 from calibration.lab.scaled_model import GAUGES, Tunnel, fhem_gauges, mean_curve, platen_curve
 
 HERE = Path(__file__).parent
@@ -71,8 +71,7 @@ def _brazilian(lab, a, meshes, law):
     out = []
     for s in range(meshes):
         disc = fhem_brazilian(diameter / (np.sqrt(3.0) * a), a=a, platens="sliding", mesh="voronoi", seed=s)
-        out.append(saw_tooth_strength(disc, lab["E"], lab["nu"], law.tensile, law.cohesion, law.tan_phi,
-                                      law.fracture_energy, alpha=ALPHA, teeth=TEETH)[0])
+        out.append(saw_tooth_strength(disc, lab["E"], lab["nu"], law, teeth=TEETH)[0])
     return out
 
 
