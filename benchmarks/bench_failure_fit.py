@@ -99,8 +99,7 @@ def main(argv=None):
         print(json.dumps(row), flush=True)
         return row, r, jac / sigma[:, None]
 
-    theta = calibrated + np.array([np.log(start[0]), np.log(start[1]), 0.0])
-    theta[2] = start[2]
+    theta = np.array([calibrated[0] + np.log(start[0]), calibrated[1] + np.log(start[1]), start[2]])
     history, damping = [], 1e-3
     row, r, J = evaluate(theta)
     history.append(row)

@@ -35,10 +35,9 @@ import numpy as np
 from calibration.lab.block_stress import stress_factors
 from calibration.lab.fhem import ALPHA, InterfaceLaw, fhem_uniaxial, saw_tooth_strength
 from calibration.lab.fhem_tunnel import fhem_block, fhem_failure_record, zones_cracked_through
-from calibration.lab.scaled_model import Tunnel, zone
+from calibration.lab.scaled_model import Tunnel
 from jaxdem.contact.bond import bond_params
 from jaxdem.models.fhem import fhem_params
-from jaxdem.solve.sawtooth import fhem_saw_tooth
 
 HERE = Path(__file__).parent
 E, NU = 69e9, 0.26  # Lac du Bonnet's E and nu

@@ -147,7 +147,7 @@ def fhem_brazilian(cells: int, orientation: float = 0.0, flat: float = 0.35, a: 
                     element, plane, platens, mesh, seed)
 
 
-def interface_law(test: FHEMTest, E, tensile, cohesion, tan_phi, shear_breaks=False, alpha=1e3):
+def interface_law(test: FHEMTest, E, tensile, cohesion, tan_phi, shear_breaks=False, alpha=ALPHA):
     """The interfaces' law: penalty ``alpha E / a`` (normal and tangential), tension
     cut-off ``tensile``, Mohr-Coulomb ``cohesion`` and ``tan_phi`` (residual friction
     alike), brittle in shear with ``shear_breaks`` (else perfectly plastic)."""
@@ -180,7 +180,7 @@ def _run(test, params, law, strains, confinement=0.0):
     return np.where(np.asarray(result.converged)[ramp.size:], reaction, -np.inf), np.asarray(result.intact)[ramp.size:]
 
 
-def fhem_strength(test: FHEMTest, E, nu, tensile, cohesion, tan_phi, shear_breaks=False, alpha=1e3,
+def fhem_strength(test: FHEMTest, E, nu, tensile, cohesion, tan_phi, shear_breaks=False, alpha=ALPHA,
                   steps: int = 40, resolution: float = 0.01, confinement: float = 0.0):
     """``(strength, modulus, broken)`` of ``test``: the peak platen stress (UCS, or BTS for a
     disc) on a path resolved to ``resolution`` of its peak strain, the secant modulus
@@ -242,7 +242,7 @@ def saw_tooth_strength(test: FHEMTest, E, nu, law: InterfaceLaw, alpha: float = 
     return test.stress_per_load * record.peak_load, test.stress_per_load * float(record.load[0]), record
 
 
-def mean_strength(tests, E, nu, tensile, cohesion, tan_phi, shear_breaks=False, alpha=1e3) -> float:
+def mean_strength(tests, E, nu, tensile, cohesion, tan_phi, shear_breaks=False, alpha=ALPHA) -> float:
     """The mean strength over ``tests`` (e.g. one specimen cut at several orientations)."""
     return float(np.mean([fhem_strength(t, E, nu, tensile, cohesion, tan_phi, shear_breaks, alpha)[0]
                           for t in tests]))
