@@ -74,7 +74,9 @@ def main(argv=None):
         target = loads.mean(axis=0)
         sigma = np.array([mean_and_spread(loads[:, k])[2] for k in range(2)])
     else:
-        reference = next(t for t in lab if t.type == "failure")
+        reference = next((t for t in lab if t.type == "failure"), None)
+        if reference is None:
+            parser.error(f"--target reference: {LAB} has no test of type 'failure' (make_lab.py --failure writes it)")
         target = np.array([reference.results[k] for k in ("first_crack", "peak")])
         sigma = target * np.array([reference.uncertainty[k] for k in ("first_crack", "peak")])
         out = out.with_name(out.stem + "_reference.json")
