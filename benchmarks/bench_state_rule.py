@@ -30,7 +30,6 @@ import argparse
 import json
 import sys
 import time
-from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -74,9 +73,7 @@ def scan_rule(material, law, n_plus: float, rule: StateRule) -> dict:
     at each of its ``ratios`` of ``N+ / c``, ``N+ = n_plus``, the search going on under ``rule``."""
     t0 = time.perf_counter()
     rectangles, _ = material.strength_specimens("rectangle")
-    ensembles = strength_ensembles(material, rectangles)
-    for ens in ensembles.values():
-        ens.stacked = replace(ens.stacked, go_on=rule)
+    ensembles = strength_ensembles(material, rectangles, rule)
     ratios = []
     for ratio in material.ratios:
         ucs, dts = (np.asarray(e(law[0], law[1], n_plus, n_plus / ratio, law[4])) for e in ensembles.values())

@@ -3,11 +3,11 @@ report (``report.md``), the numbers (``result.json``) and the loss and parameter
 histories (``history.png``) to ``DIR``; the checkpoint ``DIR/checkpoint.eqx`` lets a
 killed run continue with ``--resume``.
 
-``python -m calibration demo --out DIR [--lab LAB.toml] [--small]``: the main job
+``python -m calibration demo --out DIR [--lab LAB.toml] [--small] [--twins MM ...]``: the main job
 (:mod:`calibration.jobs.main_job`): one bonded-disk material of a granite from its lab tests
 (E, nu, UCS and direct tensile strength at their peaks), then the scaled model predicted
-with it, elastic and through failure; a killed run resumes each fit from its checkpoint in
-``DIR``.
+with it, elastic and through failure (on twins of ``--twins`` mm mean disk radius, default 5);
+a killed run resumes each fit from its checkpoint in ``DIR``.
 
 ``python -m calibration study --out DIR [--specimen tension|brazilian] [--sizes 6,10,16,24]
 [--modulus M] [--n N] [--devices all] [--scheduler tcp://HOST:8786 | tls://HOST:8786
@@ -27,6 +27,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from dataclasses import replace
 from pathlib import Path
 
 from calibration.fitting.optimise import fit
@@ -39,6 +40,14 @@ from calibration.studies.size_effect import StudySetup, run_size_effect
 from jaxdem.errors import JaxdemError
 from jaxdem.io import compile_cache
 from jaxdem.stochastic.dask_backend import connect, tls_files
+
+
+def _radius_mm(text: str) -> float:
+    """A twin's mean disk radius in mm: a positive number."""
+    value = float(text)
+    if not value > 0.0:
+        raise argparse.ArgumentTypeError(f"a twin's mean disk radius is a positive number of mm, not {text}")
+    return value
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -55,6 +64,9 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--out", type=Path, default=Path("out/granite"))
     demo.add_argument("--lab", type=Path, default=None, help="lab file (default: the shipped granite)")
     demo.add_argument("--small", action="store_true", help="smaller virtual tests (less accurate; as in the tests)")
+    demo.add_argument("--twins", type=_radius_mm, nargs="+", default=None, metavar="MM",
+                      help="mean disk radii (mm) of the scaled model's twins, the first taken through failure "
+                           "(default 5; 2.5 is the material's own grain scale, a failure stage of 20-60 min)")
     study = sub.add_parser("study", help="Monte Carlo strength and size effect of brittle lattice specimens")
     study.add_argument("--out", type=Path, default=Path("out/study"))
     study.add_argument("--specimen", choices=("tension", "brazilian"), default="tension")
@@ -110,10 +122,19 @@ def main(argv=None) -> int:
     return 0 if result.reached else 1
 
 
+def demo_material(args) -> Material:
+    """The main job's material of ``demo``'s arguments: :data:`~calibration.jobs.main_job.GRANITE`
+    (``SMALL`` with ``--small``), its twins' radii those of ``--twins`` (mm)."""
+    material = SMALL if args.small else GRANITE
+    if args.twins is None:
+        return material
+    return replace(material, twins=tuple(r * 1e-3 for r in args.twins))
+
+
 def _demo(args) -> int:
 
     try:
-        run_main_job(args.out, args.lab or LAB, SMALL if args.small else GRANITE)
+        run_main_job(args.out, args.lab or LAB, demo_material(args))
     except JaxdemError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2

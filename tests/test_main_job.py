@@ -55,9 +55,13 @@ def test_the_elastic_prediction_is_linear_in_the_platen_path(job):
 def test_the_failure_records_hold_together(job):
     """The first crack comes before the peak, the path starts at the first crack, the
     unsettled events are counted among the events, and the JAX loads at the records'
-    states are the host engine's (the adjoint's primal)."""
+    states are the host engine's (the adjoint's primal). The twins' bonds are the fitted
+    ones scaled to the twins' disk radius (8 mm disks, 5 mm fitted: 1.6 times)."""
     _, stages = job
-    for record in stages["failure"]["records"]:
+    failure, fitted = stages["failure"], stages["strength"]["result"].values
+    assert failure["radius"] == SMALL.twins[0]
+    np.testing.assert_allclose(failure["bonds"], [1.6 * fitted["tensile"], 1.6 * fitted["cohesion"]], rtol=1e-12)
+    for record in failure["records"]:
         assert 0 < record["first_crack"]["load"] <= record["peak"]["load"]
         assert record["path"]["load"][0] == pytest.approx(record["first_crack"]["load"], rel=1e-12)
         np.testing.assert_allclose(record["jax_loads"], [record["first_crack"]["load"], record["peak"]["load"]],

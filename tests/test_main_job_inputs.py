@@ -4,6 +4,7 @@ end with exit status 2 and a message that names the fault, and leave no checkpoi
 stage began)."""
 
 import shutil
+from dataclasses import replace
 
 import pytest
 
@@ -35,3 +36,19 @@ def test_a_bad_lab_file_is_named_before_any_virtual_test(tmp_path, capsys, old, 
                  "--small"]) == 2
     assert message in capsys.readouterr().err
     assert not list((tmp_path / "out").glob("*"))  # named before the first stage
+
+
+def test_twins_sets_the_failure_resolution_and_rejects_a_radius_that_is_not_positive(capsys):
+    """``--twins`` (mm) replaces the material's twin radii, the first taken through failure;
+    zero or a negative radius is an argument error (exit status 2) that names the option."""
+    from calibration.__main__ import build_parser, demo_material
+    from calibration.jobs.main_job import GRANITE, SMALL
+
+    parser = build_parser()
+    assert demo_material(parser.parse_args(["demo"])) == GRANITE
+    assert demo_material(parser.parse_args(["demo", "--small", "--twins", "6", "8"])).twins == (6e-3, 8e-3)
+    assert demo_material(parser.parse_args(["demo", "--twins", "2.5"])) == replace(GRANITE, twins=(2.5e-3,))
+    assert demo_material(parser.parse_args(["demo", "--small"])) == SMALL
+    with pytest.raises(SystemExit) as exit_:
+        parser.parse_args(["demo", "--twins", "0"])
+    assert exit_.value.code == 2 and "--twins" in capsys.readouterr().err

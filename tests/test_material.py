@@ -14,6 +14,7 @@ from calibration.lab.material import LAB, PACKINGS, Material, specimen, specimen
 from calibration.lab.scaled_model import Tunnel, tunnel_twin
 from calibration.lab.strength import StrengthEnsemble
 from calibration.lab.virtual_lab import PlatenEnsemble, brazilian_test, platen_system, uniaxial_test
+from jaxdem.solve.brittle_peak import GO_ON, StateRule
 from jaxdem.stochastic.statistics import mean_and_spread
 
 FULL = Material()
@@ -142,6 +143,19 @@ def ensemble():
     specimens, _ = material.strength_specimens("rectangle", 60, seeds=(0, 1))
     args = (8.7e10, 3.0e10, 3e5, 2e6, material.tan_phi)
     return PlatenEnsemble(specimens, uniaxial_test, material.bond_gap).locate(*args), args
+
+
+@pytest.mark.slow
+def test_an_ensemble_goes_on_past_unsettled_events_under_the_rule_it_is_given():
+    """With a closing gap the strength search goes on under the ensemble's state rule (the
+    engine's by default); without one it stops at the first unsettled event."""
+    rectangles, _ = SMALL.strength_specimens("rectangle", seeds=(0,))
+    closing = SMALL.closing_gap * SMALL.mean_radius
+    rule = StateRule(bulk=10, iterations=10)
+    assert StrengthEnsemble(rectangles, "uniaxial", SMALL.bond_reach, 64, closing_gap=closing,
+                            rule=rule).stacked.go_on == rule
+    assert StrengthEnsemble(rectangles, "uniaxial", SMALL.bond_reach, 64, closing_gap=closing).stacked.go_on == GO_ON
+    assert StrengthEnsemble(rectangles, "uniaxial", SMALL.bond_reach, 64).stacked.go_on is None
 
 
 @pytest.mark.slow

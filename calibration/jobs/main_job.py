@@ -33,7 +33,8 @@ cracks), which stops once the load has fallen 30 % below its peak:
    and its first crack (not a target: the lab's own BTS is a second tensile reading);
 4. ``prediction``: the scaled model's twins with the stage-1 springs, gauge by gauge
    against the lab record (elastic);
-5. ``failure``: the twins with the fitted bonds loaded through their peak
+5. ``failure``: the twins of the material's first twin resolution, the fitted bonds
+   scaled to their disk radius, loaded through their peak
    (:class:`~calibration.lab.scaled_model.TunnelFailure`): first crack, the zones' first
    cracks, the peak; the gradients of the mean first-crack and peak loads in ``N+``, ``c``
    and ``tan phi`` and what they identify (Fisher information);
@@ -75,7 +76,7 @@ from calibration.lab.scaled_model import GAUGES, Tunnel, TunnelFailure, failure_
 from calibration.lab.strength import StrengthEnsemble, brazilian_specimen, uniaxial_specimen
 from calibration.lab.virtual_lab import ensemble_padding
 from jaxdem.errors import JaxdemError
-from jaxdem.solve.brittle_peak import CASCADE_DROP
+from jaxdem.solve.brittle_peak import CASCADE_DROP, GO_ON, StateRule
 
 STALL = 1e-3  # the strength fit stops when five steps gain less than this (the peaks are piecewise smooth)
 STRENGTH_TOL = 1e-2  # ... or once its loss (half the sum of squared residuals, in sigmas) is below this: 0.1 sigma each
@@ -297,21 +298,25 @@ def crack_initiation(material: Material, rectangles, law) -> dict:
     (Pa) and its stress-lateral-strain path up to the peak
     (:func:`~calibration.lab.crack_initiation.lateral_strain_initiation`)."""
     t0 = time.perf_counter()
-    readings = []
-    for rectangle in rectangles:
-        test = uniaxial_specimen(rectangle, material.bond_reach, MAX_BREAKS,
-                                 material.closing_gap * material.mean_radius)
-        record = test.record(*law, probes=lateral_gauge(rectangle, test.system.n_bodies))
-        readings.append(lateral_strain_initiation(record, float(test.stress_per_load)))
+    readings = [lateral_strain_initiation(*gauged_ucs_record(material, rectangle, law)) for rectangle in rectangles]
     return {"name": "crack initiation", "readings": readings, "seconds": time.perf_counter() - t0}
 
 
-def strength_ensembles(material: Material, rectangles) -> dict:
+def gauged_ucs_record(material: Material, rectangle, law):
+    """``(record, stress per unit load)``: the UCS test of ``rectangle`` bonded as
+    ``material`` bonds it, at ``law``, its saw-tooth record through the peak with the
+    lateral strain gauge (:func:`~calibration.lab.crack_initiation.lateral_gauge`)."""
+    test = uniaxial_specimen(rectangle, material.bond_reach, MAX_BREAKS, material.closing_gap * material.mean_radius)
+    return test.record(*law, probes=lateral_gauge(rectangle, test.system.n_bodies)), float(test.stress_per_load)
+
+
+def strength_ensembles(material: Material, rectangles, rule: StateRule = GO_ON) -> dict:
     """``{"UCS": ensemble, "DTS": ensemble}``: the saw-tooth UCS and direct tension
     (:class:`~calibration.lab.strength.StrengthEnsemble`, up to :data:`MAX_BREAKS` breaks)
-    of ``rectangles`` bonded as ``material`` bonds them."""
+    of ``rectangles`` bonded as ``material`` bonds them, going on past unsettled events
+    under ``rule``."""
     closing = material.closing_gap * material.mean_radius
-    return {name: StrengthEnsemble(rectangles, kind, material.bond_reach, MAX_BREAKS, closing_gap=closing)
+    return {name: StrengthEnsemble(rectangles, kind, material.bond_reach, MAX_BREAKS, closing_gap=closing, rule=rule)
             for name, kind in (("UCS", "uniaxial"), ("DTS", "tension"))}
 
 
@@ -334,18 +339,22 @@ def _start(scan, goal: float):
 
 
 def predict_failure(tunnel: Tunnel, twins: dict, material: Material, law) -> dict:
-    """Stage 5: every twin of the coarsest resolution loaded through its peak at ``law``
-    (:class:`~calibration.lab.scaled_model.TunnelFailure`), its
+    """Stage 5: every twin of the first resolution of ``material.twins`` loaded through its
+    peak at ``law`` (:class:`~calibration.lab.scaled_model.TunnelFailure`), the bonds'
+    ``N+`` and ``c`` scaled to the twins' disk radius
+    (:meth:`~calibration.lab.material.Material.bonds_at`), its
     :func:`~calibration.lab.scaled_model.failure_record`, and the gradients of the mean
     first-crack and peak loads in ``log N+``, ``log c`` and ``tan phi`` (one adjoint solve per
     load and twin, at each record's state)."""
     t0 = time.perf_counter()
-    kn, kt, tensile, cohesion, tan_phi = law
+    radius = material.twins[0]
+    kn, kt, _, _, tan_phi = law
+    tensile, cohesion = material.bonds_at(radius, law[2], law[3])
     records, grads = [], []
     theta = jnp.array([np.log(tensile), np.log(cohesion), tan_phi])
-    for twin in tqdm(twins[material.twins[0]]["specimens"], desc="failure (twins)"):
+    for twin in tqdm(twins[radius]["specimens"], desc="failure (twins)"):
         test = TunnelFailure(tunnel, twin, material.bond_reach, material.closing_gap)
-        record = test.run(*law)
+        record = test.run(kn, kt, tensile, cohesion, tan_phi)
         records.append(failure_record(test, record))
 
         def loads(th, test=test, record=record):
@@ -355,7 +364,8 @@ def predict_failure(tunnel: Tunnel, twins: dict, material: Material, law) -> dic
         value, jac = np.asarray(loads(theta)), np.asarray(jax.jacfwd(loads)(theta))
         records[-1]["jax_loads"] = value.tolist()
         grads.append(jac)
-    return {"name": "failure", "records": records, "jacobian": np.stack(grads), "seconds": time.perf_counter() - t0}
+    return {"name": "failure", "records": records, "jacobian": np.stack(grads), "radius": radius,
+            "bonds": (tensile, cohesion), "seconds": time.perf_counter() - t0}
 
 
 def _write(out, stages, summary, material, tunnel, elastic_target):
@@ -372,6 +382,8 @@ def _write(out, stages, summary, material, tunnel, elastic_target):
         "crack_initiation": [{k: r[k] for k in ("stress", "ratio", "event", "first_crack_ratio", "peak")}
                              for r in stages["crack initiation"]["readings"]],
         "failure": failure,
+        "failure_twins": {"radius": stages["failure"]["radius"], "tensile": stages["failure"]["bonds"][0],
+                          "cohesion": stages["failure"]["bonds"][1]},
         "paths": [r["path"] for r in stages["failure"]["records"]],
     }, indent=1))
 

@@ -326,7 +326,11 @@ def _failure_section(stages, summary, tunnel) -> list[str]:
     records, lab = stages["failure"]["records"], summary["lab"]
     f = _failure_arrays(stages, tunnel)
     w = f["width"]
+    radius = stages["failure"]["radius"]
+    tensile, cohesion = stages["failure"]["bonds"]
     lines = ["", "## The scaled model through failure (fitted bonds)", "",
+             f"Twins of mean disk radius {radius * 1e3:g} mm (the block {tunnel.width / radius:.0f} mean radii "
+             f"wide), their bonds scaled to that radius: N+ = {tensile:.5g} N, c = {cohesion:.5g} N. "
              "Nominal stress: platen load over the block's width. Place: r / R and the angle from the horizontal.",
              "", "| twin | first crack (MPa) | place | zone | " + " | ".join(f"{z} first crack (MPa)" for z in ZONES)
              + " | peak (MPa) | order | bonds broken at the peak | events | unsettled (to the peak) |",

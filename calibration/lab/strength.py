@@ -169,11 +169,12 @@ class BrittleSpecimen(eqx.Module):
         }
 
 
-def _brittle(system, joints, top, stress_per_load, half_width, direction, steps, axis_x, closing_gap=None):
+def _brittle(system, joints, top, stress_per_load, half_width, direction, steps, axis_x, closing_gap=None,
+             rule: StateRule = GO_ON):
     """The :class:`BrittleSpecimen` of ``system`` (built on ``joints.topology``) whose
     ``top`` disks move by ``direction`` (``axis_x``: the abscissa of the loading axis);
     ``closing_gap`` (length): broken bonds across wider gaps stay open, and the search goes
-    on under :data:`~jaxdem.solve.brittle_peak.GO_ON` where the crack states cycle
+    on under ``rule`` (:data:`~jaxdem.solve.brittle_peak.GO_ON`) where the crack states cycle
     (default: every broken bond closes, and the search stops there)."""
     topology = joints.topology
     open_only = np.zeros(topology.n_contacts, bool) if closing_gap is None else topology.spanned_gaps() > closing_gap
@@ -184,11 +185,11 @@ def _brittle(system, joints, top, stress_per_load, half_width, direction, steps,
     return BrittleSpecimen(system, jnp.asarray(unit), jnp.asarray(top_mask), jnp.asarray(topology.point - [axis_x, 0.0]),
                            jnp.asarray(breakable), jnp.asarray(float(stress_per_load)), jnp.asarray(float(half_width)),
                            jnp.asarray(joints.share), jnp.asarray(joints.lever), jnp.asarray(open_only),
-                           float(direction), int(steps), joints.width, None if closing_gap is None else GO_ON)
+                           float(direction), int(steps), joints.width, None if closing_gap is None else rule)
 
 
 def _between_platens(specimen, bond_gap, steps, kind, capacity=None, length=None, joint=(1, 0.0), closing_gap=None,
-                     arc=None):
+                     arc=None, rule: StateRule = GO_ON):
     system, (_, top, _, _), _, joints = platen_system(specimen, bond_gap, capacity, length, joint, arc=arc)
     packing = disks_of(specimen)
     axis_x = 0.5 * (packing.x[:, 0].min() + packing.x[:, 0].max())
@@ -200,7 +201,7 @@ def _between_platens(specimen, bond_gap, steps, kind, capacity=None, length=None
     else:
         raise ValueError(f"unknown specimen kind {kind!r}; use 'brazilian', 'uniaxial' or 'tension'")
     return _brittle(system, joints, top, stress_per_load, half_width, 1.0 if kind == "tension" else -1.0, steps,
-                    axis_x, closing_gap)
+                    axis_x, closing_gap, rule)
 
 
 def brazilian_specimen(packing, bond_gap: float = 1e-6, steps: int = 64, closing_gap=None,
@@ -227,9 +228,9 @@ def tension_specimen(packing, bond_gap: float = 1e-6, steps: int = 64, closing_g
 
 
 def specimen_ensemble(packings, kind: str, bond_gap: float = 0.15, steps: int = 64,
-                      joint=(1, 0.0), closing_gap=None) -> BrittleSpecimen:
+                      joint=(1, 0.0), closing_gap=None, rule: StateRule = GO_ON) -> BrittleSpecimen:
     """The :class:`BrittleSpecimen` (``kind``: ``"brazilian"``, ``"uniaxial"`` or
-    ``"tension"``; ``closing_gap``: :func:`_brittle`'s) of every
+    ``"tension"``; ``closing_gap`` and ``rule``: :func:`_brittle`'s) of every
     packing, padded to the largest disk and contact counts (plus the ghosts needed for the
     extra slots) with the common length unit of the mean radius, stacked along a leading
     axis: one compiled study serves them all. ``joint``: ``(elements, radius multiplier)``
@@ -238,7 +239,8 @@ def specimen_ensemble(packings, kind: str, bond_gap: float = 0.15, steps: int = 
     specimens = []
     for index, packing in enumerate(packings):
         try:
-            specimens.append(_between_platens(packing, bond_gap, steps, kind, capacity, length, joint, closing_gap))
+            specimens.append(_between_platens(packing, bond_gap, steps, kind, capacity, length, joint, closing_gap,
+                                              rule=rule))
         except jd.errors.JaxdemError as exc:
             raise type(exc)(f"packing {index}: {exc}") from exc
     return jax.tree.map(lambda *a: jnp.stack(a), *specimens)
@@ -252,8 +254,9 @@ class StrengthEnsemble:
     adjoint solves; :meth:`StrengthEnsemble.info` the members' :class:`~jaxdem.solve.brittle_peak.PeakInfo`
     (breaks, bracketed, the saw-tooth curves); :meth:`StrengthEnsemble.run` both."""
 
-    def __init__(self, specimens, kind: str, bond_gap: float, steps: int = 400, joint=(1, 0.0), closing_gap=None):
-        self.stacked = specimen_ensemble(specimens, kind, bond_gap, steps, joint, closing_gap)
+    def __init__(self, specimens, kind: str, bond_gap: float, steps: int = 400, joint=(1, 0.0), closing_gap=None,
+                 rule: StateRule = GO_ON):
+        self.stacked = specimen_ensemble(specimens, kind, bond_gap, steps, joint, closing_gap, rule)
         # lax.map, not vmap: the members' sparsity patterns differ, and KLU batches one pattern only
         self._run = jax.jit(lambda stacked, *law: jax.lax.map(lambda s: s.peak(*law), stacked))
         self._first = jax.jit(lambda stacked, *law: jax.lax.map(lambda s: s.first_crack(*law), stacked))
