@@ -66,7 +66,7 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--small", action="store_true", help="smaller virtual tests (less accurate; as in the tests)")
     demo.add_argument("--twins", type=_radius_mm, nargs="+", default=None, metavar="MM",
                       help="mean disk radii (mm) of the scaled model's twins, the first taken through failure "
-                           "(default 5; 2.5 is the material's own grain scale, a failure stage of 20-60 min)")
+                           "(default 5; 2.5 is the material's own grain scale, a failure stage of about 72 min)")
     study = sub.add_parser("study", help="Monte Carlo strength and size effect of brittle lattice specimens")
     study.add_argument("--out", type=Path, default=Path("out/study"))
     study.add_argument("--specimen", choices=("tension", "brazilian"), default="tension")
