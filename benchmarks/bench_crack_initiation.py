@@ -2,7 +2,7 @@
 
 For each rectangle size of ``--sizes`` (the main job's 8 packings, its law from
 ``reports/main_job/result.json``) the UCS record through its peak with the lateral strain
-gauge (:func:`~calibration.jobs.main_job.gauged_ucs_record`, the main job's), and per rectangle: the
+gauge (:func:`~calibration.jobs.main_job.gauged_ucs_test`, the main job's), and per rectangle: the
 first bond break, the departure reading of the main job
 (:func:`~calibration.lab.crack_initiation.lateral_strain_initiation`) at every departure
 of ``--departures`` (the main job's among them), the chord reading (the point of the path furthest below the straight
@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from calibration.jobs.main_job import GRANITE, gauged_ucs_record
+from calibration.jobs.main_job import GRANITE, gauged_ucs_test
 from calibration.lab.crack_initiation import DEPARTURE, lateral_strain_initiation
 
 HERE = Path(__file__).parent
@@ -36,9 +36,11 @@ def chord_reading(stress, lateral) -> float:
 
 
 def rectangle_readings(rectangle, law, departures) -> dict:
+    test, gauge = gauged_ucs_test(GRANITE, rectangle)
     t0 = time.perf_counter()
-    record, spl = gauged_ucs_record(GRANITE, rectangle, law)
+    record = test.record(*law, probes=gauge)
     seconds = time.perf_counter() - t0
+    spl = float(test.stress_per_load)
     reading = lateral_strain_initiation(record, spl)
     stress, lateral = reading["path"]["stress"], reading["path"]["lateral"]
     low = np.flatnonzero(record.on_path[: record.peak + 1])[stress < 0.3 * stress[-1]]

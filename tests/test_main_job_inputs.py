@@ -8,7 +8,8 @@ from dataclasses import replace
 
 import pytest
 
-from calibration.__main__ import main
+from calibration.__main__ import build_parser, demo_material, main
+from calibration.jobs.main_job import GRANITE, SMALL
 from calibration.lab.material import LAB
 
 CASES = [
@@ -41,9 +42,6 @@ def test_a_bad_lab_file_is_named_before_any_virtual_test(tmp_path, capsys, old, 
 def test_twins_sets_the_failure_resolution_and_rejects_a_radius_that_is_not_positive(capsys):
     """``--twins`` (mm) replaces the material's twin radii, the first taken through failure;
     zero or a negative radius is an argument error (exit status 2) that names the option."""
-    from calibration.__main__ import build_parser, demo_material
-    from calibration.jobs.main_job import GRANITE, SMALL
-
     parser = build_parser()
     assert demo_material(parser.parse_args(["demo"])) == GRANITE
     assert demo_material(parser.parse_args(["demo", "--small", "--twins", "6", "8"])).twins == (6e-3, 8e-3)

@@ -298,16 +298,20 @@ def crack_initiation(material: Material, rectangles, law) -> dict:
     (Pa) and its stress-lateral-strain path up to the peak
     (:func:`~calibration.lab.crack_initiation.lateral_strain_initiation`)."""
     t0 = time.perf_counter()
-    readings = [lateral_strain_initiation(*gauged_ucs_record(material, rectangle, law)) for rectangle in rectangles]
+    readings = []
+    for rectangle in rectangles:
+        test, gauge = gauged_ucs_test(material, rectangle)
+        readings.append(lateral_strain_initiation(test.record(*law, probes=gauge), float(test.stress_per_load)))
     return {"name": "crack initiation", "readings": readings, "seconds": time.perf_counter() - t0}
 
 
-def gauged_ucs_record(material: Material, rectangle, law):
-    """``(record, stress per unit load)``: the UCS test of ``rectangle`` bonded as
-    ``material`` bonds it, at ``law``, its saw-tooth record through the peak with the
-    lateral strain gauge (:func:`~calibration.lab.crack_initiation.lateral_gauge`)."""
+def gauged_ucs_test(material: Material, rectangle):
+    """``(test, gauge)``: the UCS test of ``rectangle`` bonded as ``material`` bonds it
+    (:func:`~calibration.lab.strength.uniaxial_specimen`, up to :data:`MAX_BREAKS` breaks)
+    and its lateral strain gauge (:func:`~calibration.lab.crack_initiation.lateral_gauge`),
+    the probes of its record."""
     test = uniaxial_specimen(rectangle, material.bond_reach, MAX_BREAKS, material.closing_gap * material.mean_radius)
-    return test.record(*law, probes=lateral_gauge(rectangle, test.system.n_bodies)), float(test.stress_per_load)
+    return test, lateral_gauge(rectangle, test.system.n_bodies)
 
 
 def strength_ensembles(material: Material, rectangles, rule: StateRule = GO_ON) -> dict:
@@ -348,8 +352,8 @@ def predict_failure(tunnel: Tunnel, twins: dict, material: Material, law) -> dic
     load and twin, at each record's state)."""
     t0 = time.perf_counter()
     radius = material.twins[0]
-    kn, kt, _, _, tan_phi = law
-    tensile, cohesion = material.bonds_at(radius, law[2], law[3])
+    kn, kt, fitted_tensile, fitted_cohesion, tan_phi = law
+    tensile, cohesion = material.bonds_at(radius, fitted_tensile, fitted_cohesion)
     records, grads = [], []
     theta = jnp.array([np.log(tensile), np.log(cohesion), tan_phi])
     for twin in tqdm(twins[radius]["specimens"], desc="failure (twins)"):
