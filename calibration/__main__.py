@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 from dataclasses import replace
 from pathlib import Path
@@ -43,10 +44,10 @@ from jaxdem.stochastic.dask_backend import connect, tls_files
 
 
 def _radius_mm(text: str) -> float:
-    """A twin's mean disk radius in mm: a positive number."""
+    """A twin's mean disk radius in mm: a positive finite number."""
     value = float(text)
-    if not value > 0.0:
-        raise argparse.ArgumentTypeError(f"a twin's mean disk radius is a positive number of mm, not {text}")
+    if not 0.0 < value < math.inf:
+        raise argparse.ArgumentTypeError(f"a twin's mean disk radius is a positive finite number of mm, not {text}")
     return value
 
 

@@ -41,12 +41,13 @@ def test_a_bad_lab_file_is_named_before_any_virtual_test(tmp_path, capsys, old, 
 
 def test_twins_sets_the_failure_resolution_and_rejects_a_radius_that_is_not_positive(capsys):
     """``--twins`` (mm) replaces the material's twin radii, the first taken through failure;
-    zero or a negative radius is an argument error (exit status 2) that names the option."""
+    zero, a negative, NaN or infinite radius is an argument error (exit status 2) that names the option."""
     parser = build_parser()
     assert demo_material(parser.parse_args(["demo"])) == GRANITE
     assert demo_material(parser.parse_args(["demo", "--small", "--twins", "6", "8"])).twins == (6e-3, 8e-3)
     assert demo_material(parser.parse_args(["demo", "--twins", "2.5"])) == replace(GRANITE, twins=(2.5e-3,))
     assert demo_material(parser.parse_args(["demo", "--small"])) == SMALL
-    with pytest.raises(SystemExit) as exit_:
-        parser.parse_args(["demo", "--twins", "0"])
-    assert exit_.value.code == 2 and "--twins" in capsys.readouterr().err
+    for bad in ("0", "-2.5", "nan", "inf"):
+        with pytest.raises(SystemExit) as exit_:
+            parser.parse_args(["demo", "--twins", bad])
+        assert exit_.value.code == 2 and "--twins" in capsys.readouterr().err
